@@ -1,0 +1,162 @@
+//! `weave simulate` and `weave bench sim`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use weave_sim::output::{write_run, TrajectoryWriter};
+use weave_sim::{ScenarioSpec, Simulation};
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// Scenario TOML file (default: the built-in Basel scenario).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Controller of the CAVs.
+    #[arg(long, default_value = "hdm")]
+    pub controller: String,
+    /// CAV penetration rate in [0, 1] (overrides the scenario).
+    #[arg(long)]
+    pub penetration: Option<f64>,
+    /// Master seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Measured duration after the warm-up [s] (overrides the scenario).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Output folder.
+    #[arg(long, default_value = "runs/latest")]
+    pub out: PathBuf,
+    /// Also write trajectories.csv (one row per vehicle and step).
+    #[arg(long)]
+    pub trajectories: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Load the scenario and apply the command-line overrides.
+pub fn load_scenario(path: Option<&PathBuf>, penetration: Option<f64>, duration: Option<f64>) -> Result<ScenarioSpec> {
+    let mut spec = match path {
+        Some(p) => ScenarioSpec::from_file(p)?,
+        None => ScenarioSpec::basel(),
+    };
+    if let Some(p) = penetration {
+        spec.fleet.penetration = p;
+    }
+    if let Some(d) = duration {
+        spec.duration_s = d;
+    }
+    spec.validate().context("after applying the command-line overrides")?;
+    Ok(spec)
+}
+
+fn progress_bar(total: u64, quiet: bool) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(total);
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps {msg}")
+            .expect("valid template"),
+    );
+    pb
+}
+
+pub fn simulate(a: SimulateArgs) -> Result<()> {
+    let spec = load_scenario(a.scenario.as_ref(), a.penetration, a.duration)?;
+    let mut controller = weave_control::build(&a.controller).map_err(anyhow::Error::msg)?;
+    let mut sim = Simulation::new(spec, a.seed);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };
+    let pb = progress_bar(sim.progress().1, a.quiet);
+    let start = Instant::now();
+    let mut io_err = None;
+    sim.run(controller.as_mut(), |s| {
+        if let Some(w) = traj.as_mut() {
+            if let Err(e) = w.write_step(s) {
+                io_err.get_or_insert(e);
+            }
+        }
+        let (k, _) = s.progress();
+        if k % 50 == 0 {
+            pb.set_position(k);
+            pb.set_message(format!("t = {:.0} s, {} vehicles", s.time(), s.vehicles().len()));
+        }
+    });
+    pb.finish_and_clear();
+    if let Some(e) = io_err {
+        return Err(e).context("writing trajectories.csv");
+    }
+    let wall = start.elapsed().as_secs_f64();
+    if let Some(w) = traj {
+        w.finish().context("writing trajectories.csv")?;
+    }
+    let m = sim.metrics(controller.as_ref(), wall);
+    write_run(&a.out, &sim, &m).with_context(|| format!("writing outputs into {}", a.out.display()))?;
+    println!(
+        "{} / {} / penetration {:.2} / seed {}: speed {:.1} km/h, exit flow {:.0} veh/(lane h), misses {}, collisions {}",
+        m.scenario, m.controller, m.penetration, m.seed, m.space_mean_speed_kmh, m.exit_flow_veh_per_lane_h, m.misses, m.collisions
+    );
+    if let Some(c) = &m.capacity {
+        println!(
+            "breakdown at t = {:.0} s: pre-breakdown {:.0}, discharge {:.0} veh/(lane h), capacity drop {:.1} %",
+            c.breakdown_time_s,
+            c.pre_breakdown_flow_veh_per_lane_h,
+            c.discharge_flow_veh_per_lane_h,
+            100.0 * c.capacity_drop
+        );
+    }
+    println!(
+        "arrived {}, entered {}, departed {}, in network {}, queued {}; {:.2} s wall, {:.1} M vehicle-updates/s",
+        m.arrived,
+        m.entered,
+        m.departed,
+        m.in_network_end,
+        m.queued_end,
+        wall,
+        m.vehicle_updates as f64 / wall / 1e6
+    );
+    println!("outputs in {}", a.out.display());
+    Ok(())
+}
+
+#[derive(Args, Debug)]
+pub struct BenchSimArgs {
+    /// Scenario TOML file (default: the built-in Basel scenario).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Repetitions; the best is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
+}
+
+pub fn bench_sim(a: BenchSimArgs) -> Result<()> {
+    let spec = load_scenario(a.scenario.as_ref(), Some(0.0), None)?;
+    let mut best = f64::INFINITY;
+    let mut updates = 0;
+    for r in 0..a.repeat {
+        let mut sim = Simulation::new(spec.clone(), a.seed);
+        let mut c = weave_control::Hdm;
+        let t = Instant::now();
+        sim.run(&mut c, |_| {});
+        let w = t.elapsed().as_secs_f64();
+        updates = sim.vehicle_updates();
+        println!("run {}: {:.3} s wall, {} vehicle-updates", r + 1, w, updates);
+        best = best.min(w);
+    }
+    let simulated = spec.total_s();
+    println!(
+        "bench sim ({}, HVs only, one thread, {:.0} s simulated incl. warm-up): {:.2} M vehicle-updates/s, real-time factor {:.0}x (best of {})",
+        spec.name,
+        simulated,
+        updates as f64 / best / 1e6,
+        simulated / best,
+        a.repeat
+    );
+    Ok(())
+}

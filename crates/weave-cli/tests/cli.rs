@@ -1,0 +1,89 @@
+//! The `weave` binary end to end: simulate writes the promised files and keys, validate names the
+//! offending field.
+
+use std::process::Command;
+
+fn weave() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_weave"))
+}
+
+#[test]
+fn simulate_writes_outputs_with_the_documented_keys() {
+    let out = std::env::temp_dir().join(format!("weave-cli-{}", std::process::id()));
+    let st = weave()
+        .args([
+            "simulate",
+            "--duration",
+            "60",
+            "--seed",
+            "3",
+            "--penetration",
+            "0.2",
+            "--trajectories",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    for k in [
+        "space_mean_speed_kmh",
+        "exit_flow_veh_per_lane_h",
+        "misses",
+        "collisions",
+        "arrived",
+        "entered",
+        "departed",
+        "in_network_end",
+        "queued_end",
+        "vehicle_updates",
+        "wall_seconds",
+        "seed",
+        "scenario",
+        "controller",
+        "penetration",
+    ] {
+        assert!(m.get(k).is_some(), "metrics.json lacks {k}");
+    }
+    assert_eq!(m["seed"], 3);
+    assert_eq!(m["controller"], "hdm");
+    assert_eq!(m["duration_s"], 60.0);
+    let traj = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let header = traj.lines().next().unwrap();
+    for c in ["time", "id", "kind", "lane", "x", "y", "heading", "speed", "accel", "turn_signal"] {
+        assert!(header.split(',').any(|h| h == c), "trajectories.csv lacks {c}");
+    }
+    assert!(traj.lines().count() > 1000);
+    for f in ["cumulative.csv", "aggregates.csv"] {
+        assert!(out.join(f).exists());
+    }
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn validate_names_the_offending_field() {
+    let dir = std::env::temp_dir().join(format!("weave-val-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, weave_sim::spec::BASEL_TOML.replace("lane_width_m = 3.75", "lane_width_m = -3.75")).unwrap();
+    let o = weave().arg("validate").arg(&bad).output().unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("road.lane_width_m"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let good = weave()
+        .args(["validate", concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/basel.toml")])
+        .output()
+        .unwrap();
+    assert!(good.status.success());
+    let unknown = weave()
+        .args(["simulate", "--controller", "nope", "--duration", "1", "--quiet", "--out"])
+        .arg(dir.join("o"))
+        .output()
+        .unwrap();
+    assert!(!unknown.status.success());
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("unknown controller"));
+    std::fs::remove_dir_all(&dir).ok();
+}

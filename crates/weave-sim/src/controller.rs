@@ -1,0 +1,70 @@
+//! The controller interface: a read-only view of the world in, (a_x, delta_f) per CAV out.
+//!
+//! The simulator owns the physics: it clamps the commands to the fleet limits and integrates the
+//! nonlinear bicycle model. A controller sees the state at the start of the step (every vehicle
+//! decides on the same snapshot) and may keep its own memory between steps (plans, predictions).
+
+use crate::index::LaneIndex;
+use crate::road::Road;
+use crate::spec::{DriverSpec, FleetSpec};
+use crate::vehicle::Vehicle;
+
+/// One vehicle's control for the next step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Command {
+    /// Longitudinal acceleration a_x [m/s^2].
+    pub accel: f64,
+    /// Front-wheel steering angle delta_f [rad].
+    pub steer: f64,
+    /// Lane-change intention shown to others as the turn signal (None: lane keeping).
+    pub target_lane: Option<u8>,
+}
+
+/// Read-only snapshot handed to controllers.
+#[derive(Clone, Copy)]
+pub struct WorldView<'a> {
+    pub road: &'a Road,
+    pub vehicles: &'a [Vehicle],
+    pub index: &'a LaneIndex,
+    pub fleet: &'a FleetSpec,
+    pub drivers: &'a DriverSpec,
+    /// Simulation time at the start of the step [s] (negative during the warm-up).
+    pub time: f64,
+    /// Step length [s].
+    pub dt: f64,
+}
+
+impl<'a> WorldView<'a> {
+    /// Slot of the nearest vehicle ahead of vehicle `slot` on `lane`.
+    pub fn leader(&self, slot: usize, lane: u8) -> Option<usize> {
+        let v = &self.vehicles[slot];
+        self.index.leader(self.vehicles, lane, v.state.x, v.id)
+    }
+
+    /// Slot of the nearest vehicle behind vehicle `slot` on `lane`.
+    pub fn follower(&self, slot: usize, lane: u8) -> Option<usize> {
+        let v = &self.vehicles[slot];
+        self.index.follower(self.vehicles, lane, v.state.x, v.id)
+    }
+
+    /// (gap [m], leader speed [m/s]) from `follower` to `leader`.
+    pub fn gap(&self, follower: usize, leader: usize) -> (f64, f64) {
+        let f = &self.vehicles[follower];
+        let l = &self.vehicles[leader];
+        (f.gap_to(l), l.state.speed)
+    }
+}
+
+/// A controller of all CAVs of a run.
+pub trait Controller {
+    /// Name written into the metrics.
+    fn name(&self) -> &str;
+
+    /// Write into `out[k]` the command of the CAV in slot `cavs[k]` of `view.vehicles`.
+    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]);
+
+    /// Controller-specific counters for the metrics (name, value), e.g. solver statistics.
+    fn stats(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
+}

@@ -1,0 +1,108 @@
+//! Detectors: cumulative counts, 1-minute Edie aggregates over the weaving zone, cell state.
+//!
+//! Edie's generalised definitions over a space-time region A = [0, L] x [t, t + T] with n lanes:
+//! flow q = TTD / (|A| n), density k = TTS / (|A| n), space-mean speed v = TTD / TTS, where TTD is
+//! the total distance travelled and TTS the total time spent by all vehicles inside A.
+
+use serde::Serialize;
+
+/// Counters since the start of the run (warm-up included), so that at every instant
+/// arrived = queued + in network + departed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Counters {
+    /// Vehicles that arrived at an origin (entered a vertical queue).
+    pub arrived: u64,
+    /// Vehicles inserted onto the road.
+    pub entered: u64,
+    /// Vehicles that left the road at its end.
+    pub departed: u64,
+    /// Vehicles whose centre of gravity passed the end of the weaving zone.
+    pub passed_weaving_end: u64,
+    /// Of those, vehicles outside their destination lane.
+    pub misses: u64,
+    /// Collision events (a new contact between two rectangles).
+    pub collisions: u64,
+}
+
+/// One row of `cumulative.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CumulativeRow {
+    /// Time since the end of the warm-up [s].
+    pub time_s: f64,
+    pub arrived: u64,
+    pub entered: u64,
+    pub queued: u64,
+    pub in_network: u64,
+    pub departed: u64,
+    pub passed_weaving_end: u64,
+    pub misses: u64,
+}
+
+/// One row of `aggregates.csv`: Edie aggregates of one minute over the weaving zone.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct AggregateRow {
+    /// Start of the minute, since the end of the warm-up [s].
+    pub t_start_s: f64,
+    /// Edie flow [veh/(h lane)].
+    pub flow_veh_h_lane: f64,
+    /// Edie density [veh/(km lane)].
+    pub density_veh_km_lane: f64,
+    /// Space-mean speed [km/h] (0 when the zone was empty).
+    pub speed_kmh: f64,
+    /// Vehicles passing the end of the weaving zone, as a rate [veh/(h lane)].
+    pub exit_flow_veh_h_lane: f64,
+    /// Misses in the minute.
+    pub misses: u64,
+}
+
+/// State of one cell of the weaving zone for the upper level.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct CellState {
+    /// Lane-change occupancy: share of the cell's vehicles not on their destination lane [-].
+    pub lane_change_occupancy: f64,
+    /// Number of vehicles whose centre of gravity is in the cell.
+    pub count: u32,
+    /// Mean speed of those vehicles [m/s] (0 when empty).
+    pub mean_speed: f64,
+}
+
+/// Running Edie accumulators of the measured period.
+#[derive(Clone, Debug, Default)]
+pub struct EdieAccumulator {
+    /// Total distance travelled in the zone [m].
+    pub ttd: f64,
+    /// Total time spent in the zone [s].
+    pub tts: f64,
+    /// Passages of the zone end.
+    pub exits: u64,
+    /// Misses.
+    pub misses: u64,
+}
+
+impl EdieAccumulator {
+    /// Add the part of the move x0 -> x1 (over dt) that lies inside [0, L].
+    pub fn add_move(&mut self, x0: f64, x1: f64, dt: f64, zone_len: f64) {
+        let (a, b) = (x0.max(0.0), x1.min(zone_len));
+        if x1 > x0 {
+            if b > a {
+                self.ttd += b - a;
+                self.tts += dt * (b - a) / (x1 - x0);
+            }
+        } else if (0.0..zone_len).contains(&x0) {
+            self.tts += dt;
+        }
+    }
+
+    /// The aggregate row of this accumulator over `duration` [s].
+    pub fn row(&self, t_start: f64, duration: f64, zone_len: f64, lanes: f64) -> AggregateRow {
+        let area_h_km = (duration / 3600.0) * (zone_len / 1000.0) * lanes;
+        AggregateRow {
+            t_start_s: t_start,
+            flow_veh_h_lane: self.ttd / 1000.0 / area_h_km,
+            density_veh_km_lane: self.tts / 3600.0 / area_h_km,
+            speed_kmh: if self.tts > 0.0 { self.ttd / self.tts * 3.6 } else { 0.0 },
+            exit_flow_veh_h_lane: self.exits as f64 / (duration / 3600.0) / lanes,
+            misses: self.misses,
+        }
+    }
+}

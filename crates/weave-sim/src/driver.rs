@@ -1,0 +1,192 @@
+//! The human driver: IDM car-following, MOBIL lane changes with weaving urgency, and the lateral
+//! steering controller. HVs always drive this way; the HDM controller drives CAVs the same way.
+//!
+//! Weaving urgency. A driver with n lane changes still to make and distance d to the end of the
+//! weaving zone has urgency u = clamp(1 - d / (n D), 0, 1), with D = `urgency_distance_m`.
+//! Urgency (i) adds a bias b_0 + b_u u toward the destination lane to the MOBIL incentive,
+//! (ii) scales the politeness by (1 - u), and (iii) lowers the desired speed to
+//! v_0 (1 - sigma u^2), so that drivers slow down near the end of the zone to find a gap
+//! (sigma = `slowdown`). Changes away from the destination lane are never made; discretionary
+//! changes are made only between lanes that both lead to the destination.
+//!
+//! A driver with urgency u > 0 who may change here adapts to the target lane: it follows the
+//! nearest vehicle ahead on the target lane by IDM as well (braking at most b), and when that
+//! vehicle is alongside it drops back by u b into the gap behind it.
+//!
+//! Car-following takes the most restrictive IDM acceleration over the leaders of every lane the
+//! vehicle occupies (both lanes during a change). When the desired speed drops below the current
+//! speed, the free-road term is limited to the comfortable deceleration b.
+
+use crate::controller::{Command, WorldView};
+use crate::idm::IdmParams;
+use crate::index::LaneIndex;
+use crate::lateral::steer_to;
+use crate::mobil::LaneChangeAccels;
+use crate::vehicle::Vehicle;
+
+/// Urgency u in [0, 1] of vehicle `v` (0 when no change is needed or the zone is passed).
+pub fn urgency(view: &WorldView<'_>, v: &Vehicle) -> f64 {
+    let road = view.road;
+    let n = road.lanes_to_go(v.lane, v.destination);
+    if n == 0 || v.state.x >= road.weaving_end {
+        return 0.0;
+    }
+    let d = road.weaving_end - v.state.x;
+    (1.0 - d / (f64::from(n) * view.drivers.weaving.urgency_distance_m)).clamp(0.0, 1.0)
+}
+
+/// IDM acceleration with the free-road deceleration limited to b (see module docs).
+pub fn follow_accel(p: &IdmParams, v: f64, leader: Option<(f64, f64)>) -> f64 {
+    let free = p.free_accel(v);
+    p.accel_opt(v, leader) + (free.max(-p.comfort_decel) - free)
+}
+
+/// IDM acceleration of vehicle `slot` (parameters `p`) behind the nearest leader on `lane`.
+fn lane_accel(view: &WorldView<'_>, slot: usize, p: &IdmParams, lane: u8) -> f64 {
+    let v = view.vehicles[slot].state.speed;
+    follow_accel(p, v, view.leader(slot, lane).map(|l| view.gap(slot, l)))
+}
+
+/// IDM acceleration of `follower` if `leader` were directly ahead of it.
+fn accel_behind(view: &WorldView<'_>, follower: usize, leader: Option<usize>) -> f64 {
+    let f = &view.vehicles[follower];
+    follow_accel(&f.driver.idm, f.state.speed, leader.map(|l| view.gap(follower, l)))
+}
+
+/// The six MOBIL accelerations of moving vehicle `slot` from its lane to `target`.
+pub fn lane_change_accels(view: &WorldView<'_>, slot: usize, p: &IdmParams, target: u8) -> LaneChangeAccels {
+    let me = &view.vehicles[slot];
+    let lane = me.lane;
+    let cur_leader = view.leader(slot, lane);
+    let new_leader = view.leader(slot, target);
+    let mut a = LaneChangeAccels {
+        own_before: lane_accel(view, slot, p, lane),
+        own_after: lane_accel(view, slot, p, target),
+        ..Default::default()
+    };
+    if let Some(nf) = view.follower(slot, target) {
+        a.new_follower_before = accel_behind(view, nf, new_leader);
+        let f = &view.vehicles[nf];
+        a.new_follower_after = follow_accel(&f.driver.idm, f.state.speed, Some((f.gap_to(me), me.state.speed)));
+    }
+    if let Some(of) = view.follower(slot, lane) {
+        let f = &view.vehicles[of];
+        a.old_follower_before = follow_accel(&f.driver.idm, f.state.speed, Some((f.gap_to(me), me.state.speed)));
+        a.old_follower_after = accel_behind(view, of, cur_leader);
+    }
+    a
+}
+
+/// The lane change (if any) the human driver of `slot` starts now.
+fn choose_lane_change(view: &WorldView<'_>, slot: usize, p: &IdmParams, u: f64) -> Option<u8> {
+    let me = &view.vehicles[slot];
+    let road = view.road;
+    let w = &view.drivers.weaving;
+    if view.time - me.last_change_end < w.cooldown_s {
+        return None;
+    }
+    let n = road.lanes_to_go(me.lane, me.destination);
+    let mut best: Option<(f64, u8)> = None;
+    for target in [me.lane.wrapping_sub(1), me.lane + 1] {
+        if !road.may_change(me.state.x, me.lane, target) {
+            continue;
+        }
+        let n_after = road.lanes_to_go(target, me.destination);
+        let mandatory = n > 0;
+        if (mandatory && n_after >= n) || (!mandatory && n_after > 0) {
+            continue;
+        }
+        if road.auxiliary && me.lane.min(target) == 0 {
+            // The centre of gravity must cross into the new lane before the zone ends.
+            let t_cross = 0.5 * road.lane_width / view.drivers.lateral.max_lateral_speed + 1.0;
+            if me.state.x + me.state.speed * t_cross >= road.weaving_end {
+                continue;
+            }
+        }
+        let a = lane_change_accels(view, slot, p, target);
+        let m = &me.driver.mobil;
+        let (bias, polite) =
+            if mandatory { (w.bias + w.bias_urgent * u, m.politeness * (1.0 - u)) } else { (0.0, m.politeness) };
+        if !m.is_safe(&a) {
+            continue;
+        }
+        let inc = m.incentive(&a, polite, bias);
+        if inc > m.threshold && best.is_none_or(|(b, _)| inc > b) {
+            best = Some((inc, target));
+        }
+    }
+    best.map(|(_, t)| t)
+}
+
+/// Gap-seeking acceleration of a driver who must change lanes (infinite when none applies): it
+/// synchronises with the nearest vehicle ahead on the target lane (IDM toward it, braking at most
+/// b), and drops back by u b when that vehicle is alongside.
+fn gap_seeking_accel(view: &WorldView<'_>, slot: usize, p: &IdmParams, u: f64) -> f64 {
+    let me = &view.vehicles[slot];
+    let Some(target) = toward_destination(view, me) else { return f64::INFINITY };
+    if !view.road.may_change(me.state.x, me.lane, target) {
+        return f64::INFINITY;
+    }
+    match view.leader(slot, target) {
+        Some(l) => {
+            let (gap, v_lead) = view.gap(slot, l);
+            if gap < p.min_gap {
+                -u * p.comfort_decel
+            } else {
+                follow_accel(p, me.state.speed, Some((gap, v_lead))).max(-p.comfort_decel)
+            }
+        }
+        None => f64::INFINITY,
+    }
+}
+
+/// The adjacent lane toward the destination lane, if a change is still needed.
+fn toward_destination(view: &WorldView<'_>, me: &Vehicle) -> Option<u8> {
+    let e = view.road.destination_lane(me.lane, me.destination);
+    match e.cmp(&me.lane) {
+        std::cmp::Ordering::Less => Some(me.lane - 1),
+        std::cmp::Ordering::Greater => Some(me.lane + 1),
+        std::cmp::Ordering::Equal => None,
+    }
+}
+
+/// The human driver's command for vehicle `slot`.
+pub fn human_command(view: &WorldView<'_>, slot: usize) -> Command {
+    let me = &view.vehicles[slot];
+    let road = view.road;
+    let u = urgency(view, me);
+    let p =
+        me.driver.idm.with_desired_speed(me.driver.idm.desired_speed * (1.0 - view.drivers.weaving.slowdown * u * u));
+
+    let mut target = me.target_lane;
+    if let Some(t) = target {
+        // A change across the ramp border that has not crossed by the end of the zone is undone.
+        if road.auxiliary && t.min(me.lane) == 0 && t != me.lane && me.state.x >= road.weaving_end {
+            target = None;
+        }
+    } else {
+        target = choose_lane_change(view, slot, &p, u);
+    }
+
+    let (lo, hi) = LaneIndex::occupied_lanes(road, me);
+    let mut accel = f64::INFINITY;
+    if target.is_none() && u > 0.0 {
+        accel = gap_seeking_accel(view, slot, &p, u);
+    }
+    let (lo, hi) = (lo.min(target.unwrap_or(lo)), hi.max(target.unwrap_or(hi)));
+    for lane in lo..=hi {
+        accel = accel.min(lane_accel(view, slot, &p, lane));
+    }
+    let y_target = road.lane_centre(target.unwrap_or(me.lane));
+    let fleet = view.fleet;
+    let steer = steer_to(
+        &view.drivers.lateral,
+        &me.dims.bicycle,
+        me.state.y,
+        me.state.heading,
+        me.state.speed,
+        y_target,
+        fleet.max_steer_rad,
+    );
+    Command { accel: accel.clamp(-fleet.max_brake, fleet.max_accel), steer, target_lane: target }
+}

@@ -1,0 +1,55 @@
+//! # weave-sim: microscopic simulation of highway weaving sections
+//!
+//! Human-driven vehicles (HVs) follow the Intelligent Driver Model and change lanes with MOBIL,
+//! with mandatory weaving changes whose urgency grows toward the end of the weaving zone; every
+//! vehicle moves on the nonlinear kinematic bicycle model, laterally steered by a two-loop
+//! controller. Connected and automated vehicles (CAVs) are driven through the [`Controller`]
+//! trait. The system follows Yan, Liang and Yang, "Bi-Level Control of Weaving Sections in Mixed
+//! Traffic Environments with Connected and Automated Vehicles" (arXiv 2403.16225); the equations
+//! of every model are in the docs of its module:
+//!
+//! | module | model |
+//! |---|---|
+//! | [`idm`] | IDM car-following on the bumper-to-bumper gap |
+//! | [`mobil`] | MOBIL incentive and safety criterion |
+//! | [`driver`] | the human driver: weaving urgency, lane choice, car-following over occupied lanes |
+//! | [`bicycle`] | kinematic bicycle model, exact arc integration |
+//! | [`lateral`] | steering controller toward a lane centre |
+//! | [`road`] | lanes on one axis, permissions, destination lanes, cells |
+//! | [`demand`] | piecewise-constant Poisson demand, OD split, fleet mix |
+//! | [`index`] | per-lane sorted neighbour index |
+//! | [`collision`] | rectangle overlap test |
+//! | [`detectors`] | Edie aggregates, cumulative counts, cell state |
+//! | [`metrics`] | run metrics and capacity drop |
+//! | [`sim`] | the step pipeline and its phase order |
+//!
+//! Units are SI inside (m, s, m/s, rad); km/h and veh/h appear only in reports and in the
+//! scenario fields whose names say so.
+
+pub mod bicycle;
+pub mod collision;
+pub mod controller;
+pub mod demand;
+pub mod detectors;
+pub mod driver;
+pub mod error;
+pub mod idm;
+pub mod index;
+pub mod lateral;
+pub mod metrics;
+pub mod mobil;
+pub mod output;
+pub mod rng;
+pub mod road;
+pub mod sim;
+pub mod spec;
+mod validate;
+pub mod vehicle;
+
+pub use controller::{Command, Controller, WorldView};
+pub use error::ScenarioError;
+pub use metrics::Metrics;
+pub use road::{Destination, Origin, Road};
+pub use sim::Simulation;
+pub use spec::ScenarioSpec;
+pub use vehicle::{Vehicle, VehicleId, VehicleKind};

@@ -1,0 +1,570 @@
+//! The simulation and its step pipeline.
+//!
+//! Each step of length dt runs these phases in this order:
+//!
+//! 1. **Decide**: every vehicle's command is computed from the same snapshot: HVs by the human
+//!    driver model, scripted vehicles from their speed profile, CAVs by the controller (in one
+//!    batch, so the controller may parallelise and batch predictions).
+//! 2. **Integrate**: commands are clamped to the fleet limits and the nonlinear bicycle model is
+//!    advanced; Edie accumulators record the motion inside the weaving zone.
+//! 3. **Lanes and exits**: the lane of the centre of gravity is updated, finished lane changes
+//!    end, passages of the weaving-zone end are counted (misses when outside the destination
+//!    lane), vehicles beyond the road end depart.
+//! 4. **Demand**: arrivals due by the new time join their origin's vertical queue.
+//! 5. **Index**: the per-lane neighbour index is rebuilt.
+//! 6. **Insertion**: queue heads enter at the road start where it is safe (one per origin and step).
+//! 7. **Collisions**: rectangles that newly touch are recorded as collision events.
+//! 8. **Detectors**: cumulative counts and 1-minute aggregates are recorded.
+
+use std::collections::{BTreeSet, VecDeque};
+
+use serde::Serialize;
+
+use crate::bicycle::KinematicState;
+use crate::collision::rectangles_overlap;
+use crate::controller::{Command, Controller, WorldView};
+use crate::demand::{dimensions, generate, sample_driver, Arrival};
+use crate::detectors::{AggregateRow, CellState, Counters, CumulativeRow, EdieAccumulator};
+use crate::driver::human_command;
+use crate::index::LaneIndex;
+use crate::lateral::steer_to;
+use crate::metrics::{capacity_drop, Metrics};
+use crate::rng::{stream, Stream};
+use crate::road::{Destination, Origin, Road};
+use crate::spec::ScenarioSpec;
+use crate::vehicle::{Vehicle, VehicleKind};
+
+/// A collision: two rectangles that started to overlap.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CollisionEvent {
+    /// [s since the end of the warm-up]
+    pub time_s: f64,
+    pub id_a: u32,
+    pub id_b: u32,
+    /// Position of the first vehicle [m].
+    pub x_m: f64,
+}
+
+/// Lateral error [m] and heading [rad] below which a lane change counts as finished.
+const LC_DONE_Y: f64 = 0.15;
+const LC_DONE_PSI: f64 = 0.02;
+/// Collision events kept in the metrics.
+const MAX_EVENTS: usize = 100;
+
+/// A running simulation.
+pub struct Simulation {
+    spec: ScenarioSpec,
+    road: Road,
+    seed: u64,
+    vehicles: Vec<Vehicle>,
+    index: LaneIndex,
+    arrivals: Vec<Arrival>,
+    next_arrival: usize,
+    queues: [VecDeque<Arrival>; 2],
+    next_id: u32,
+    step: u64,
+    steps_total: u64,
+    scripts: Vec<Vec<[f64; 2]>>,
+    counters: Counters,
+    contacts: BTreeSet<(u32, u32)>,
+    events: Vec<CollisionEvent>,
+    cumulative: Vec<CumulativeRow>,
+    aggregates: Vec<AggregateRow>,
+    minute: EdieAccumulator,
+    total: EdieAccumulator,
+    vehicle_updates: u64,
+    commands: Vec<Command>,
+    cav_slots: Vec<usize>,
+    cav_commands: Vec<Command>,
+}
+
+impl Simulation {
+    /// A new run of `spec` with master seed `seed` (penetration taken from `spec.fleet`).
+    pub fn new(spec: ScenarioSpec, seed: u64) -> Self {
+        let road = Road::from_spec(&spec.road);
+        let arrivals = generate(&spec, seed);
+        let steps_total = (spec.total_s() / spec.dt_s).round() as u64;
+        let mut sim = Simulation {
+            road,
+            seed,
+            vehicles: Vec::new(),
+            index: LaneIndex::default(),
+            arrivals,
+            next_arrival: 0,
+            queues: [VecDeque::new(), VecDeque::new()],
+            next_id: 0,
+            step: 0,
+            steps_total,
+            scripts: Vec::new(),
+            counters: Counters::default(),
+            contacts: BTreeSet::new(),
+            events: Vec::new(),
+            cumulative: Vec::new(),
+            aggregates: Vec::new(),
+            minute: EdieAccumulator::default(),
+            total: EdieAccumulator::default(),
+            vehicle_updates: 0,
+            commands: Vec::new(),
+            cav_slots: Vec::new(),
+            cav_commands: Vec::new(),
+            spec,
+        };
+        sim.place_initial_vehicles();
+        sim.index.rebuild(&sim.road, &sim.vehicles);
+        sim.record_cumulative();
+        sim
+    }
+
+    fn place_initial_vehicles(&mut self) {
+        let dims = dimensions(&self.spec.fleet);
+        let mut rng = stream(self.seed, Stream::Initial);
+        let t0 = self.time();
+        let specs: Vec<_> = self
+            .spec
+            .scripted
+            .iter()
+            .map(|s| {
+                (s.lane, s.x_m, s.profile[0][1], VehicleKind::Scripted, Destination::Mainline, Some(s.profile.clone()))
+            })
+            .chain(self.spec.vehicles.iter().map(|v| {
+                let kind = if v.kind == "cav" { VehicleKind::Cav } else { VehicleKind::Hv };
+                let dest = if v.destination == "offramp" { Destination::OffRamp } else { Destination::Mainline };
+                (v.lane, v.x_m, v.speed_mps, kind, dest, None)
+            }))
+            .collect();
+        for (lane, x, speed, kind, destination, profile) in specs {
+            let script = profile.map(|p| {
+                self.scripts.push(p);
+                self.scripts.len() - 1
+            });
+            let v = Vehicle {
+                id: self.next_id,
+                kind,
+                origin: if lane == 0 && self.road.auxiliary { Origin::OnRamp } else { Origin::Mainline },
+                destination,
+                dims,
+                driver: sample_driver(&self.spec.drivers, &mut rng),
+                state: KinematicState { x, y: self.road.lane_centre(lane), heading: 0.0, speed },
+                accel: 0.0,
+                steer: 0.0,
+                lane,
+                target_lane: None,
+                last_change_end: f64::NEG_INFINITY,
+                arrival_time: t0,
+                script,
+                left_weaving_zone: x >= self.road.weaving_end,
+            };
+            self.next_id += 1;
+            self.vehicles.push(v);
+            self.counters.arrived += 1;
+            self.counters.entered += 1;
+        }
+    }
+
+    /// Simulation time [s]; negative during the warm-up, 0 at its end.
+    pub fn time(&self) -> f64 {
+        -self.spec.warmup_s + self.step as f64 * self.spec.dt_s
+    }
+
+    /// Whether the run has reached its end.
+    pub fn finished(&self) -> bool {
+        self.step >= self.steps_total
+    }
+
+    /// Steps done and total.
+    pub fn progress(&self) -> (u64, u64) {
+        (self.step, self.steps_total)
+    }
+
+    pub fn road(&self) -> &Road {
+        &self.road
+    }
+    pub fn spec(&self) -> &ScenarioSpec {
+        &self.spec
+    }
+    pub fn vehicles(&self) -> &[Vehicle] {
+        &self.vehicles
+    }
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+    pub fn cumulative(&self) -> &[CumulativeRow] {
+        &self.cumulative
+    }
+    pub fn aggregates(&self) -> &[AggregateRow] {
+        &self.aggregates
+    }
+    pub fn collision_events(&self) -> &[CollisionEvent] {
+        &self.events
+    }
+    pub fn vehicle_updates(&self) -> u64 {
+        self.vehicle_updates
+    }
+    /// Vehicles waiting in the vertical queues.
+    pub fn queued(&self) -> u64 {
+        (self.queues[0].len() + self.queues[1].len()) as u64
+    }
+
+    /// The read-only view that controllers receive.
+    pub fn view(&self) -> WorldView<'_> {
+        WorldView {
+            road: &self.road,
+            vehicles: &self.vehicles,
+            index: &self.index,
+            fleet: &self.spec.fleet,
+            drivers: &self.spec.drivers,
+            time: self.time(),
+            dt: self.spec.dt_s,
+        }
+    }
+
+    /// Run to the end, calling `on_step` after every step.
+    pub fn run(&mut self, controller: &mut dyn Controller, mut on_step: impl FnMut(&Simulation)) {
+        while !self.finished() {
+            self.step(controller);
+            on_step(self);
+        }
+    }
+
+    /// Advance one step (see the module docs for the phase order).
+    pub fn step(&mut self, controller: &mut dyn Controller) {
+        self.decide(controller);
+        self.integrate();
+        self.step += 1;
+        self.lanes_and_exits();
+        self.release_arrivals();
+        self.index.rebuild(&self.road, &self.vehicles);
+        self.insert();
+        self.detect_collisions();
+        self.record();
+    }
+
+    fn decide(&mut self, controller: &mut dyn Controller) {
+        let n = self.vehicles.len();
+        self.commands.clear();
+        self.commands.resize(n, Command::default());
+        self.cav_slots.clear();
+        let view = WorldView {
+            road: &self.road,
+            vehicles: &self.vehicles,
+            index: &self.index,
+            fleet: &self.spec.fleet,
+            drivers: &self.spec.drivers,
+            time: -self.spec.warmup_s + self.step as f64 * self.spec.dt_s,
+            dt: self.spec.dt_s,
+        };
+        for (slot, v) in self.vehicles.iter().enumerate() {
+            self.commands[slot] = match v.kind {
+                VehicleKind::Hv => human_command(&view, slot),
+                VehicleKind::Scripted => scripted_command(&view, slot, &self.scripts[v.script.unwrap_or(0)]),
+                VehicleKind::Cav => {
+                    self.cav_slots.push(slot);
+                    Command::default()
+                }
+            };
+        }
+        if !self.cav_slots.is_empty() {
+            self.cav_commands.clear();
+            self.cav_commands.resize(self.cav_slots.len(), Command::default());
+            controller.control(&view, &self.cav_slots, &mut self.cav_commands);
+            for (k, &slot) in self.cav_slots.iter().enumerate() {
+                self.commands[slot] = self.cav_commands[k];
+            }
+        }
+    }
+
+    fn integrate(&mut self) {
+        let dt = self.spec.dt_s;
+        let f = &self.spec.fleet;
+        let measuring = self.time() >= 0.0;
+        let zone = self.road.weaving_end;
+        for (v, c) in self.vehicles.iter_mut().zip(&self.commands) {
+            let accel = if c.accel.is_finite() { c.accel.clamp(-f.max_brake, f.max_accel) } else { -f.max_brake };
+            let steer = if c.steer.is_finite() { c.steer.clamp(-f.max_steer_rad, f.max_steer_rad) } else { 0.0 };
+            let x0 = v.state.x;
+            v.state = v.dims.bicycle.step(v.state, accel, steer, dt);
+            v.accel = accel;
+            v.steer = steer;
+            v.target_lane = c.target_lane.filter(|&t| t < self.road.lanes);
+            if measuring {
+                self.minute.add_move(x0, v.state.x, dt, zone);
+            }
+        }
+        self.vehicle_updates += self.vehicles.len() as u64;
+    }
+
+    fn lanes_and_exits(&mut self) {
+        let now = self.time();
+        let measuring = now > 0.0;
+        let road = &self.road;
+        for v in &mut self.vehicles {
+            v.lane = road.lane_at(v.state.y);
+            if let Some(t) = v.target_lane {
+                if v.lane == t
+                    && (v.state.y - road.lane_centre(t)).abs() < LC_DONE_Y
+                    && v.state.heading.abs() < LC_DONE_PSI
+                {
+                    v.target_lane = None;
+                    v.last_change_end = now;
+                }
+            }
+            if !v.left_weaving_zone && v.state.x >= road.weaving_end {
+                v.left_weaving_zone = true;
+                self.counters.passed_weaving_end += 1;
+                let miss = !road.is_destination_lane(v.lane, v.destination);
+                if miss {
+                    self.counters.misses += 1;
+                }
+                if measuring {
+                    self.minute.exits += 1;
+                    self.minute.misses += u64::from(miss);
+                }
+            }
+        }
+        let before = self.vehicles.len();
+        let x_end = road.x_end;
+        self.vehicles.retain(|v| v.state.x <= x_end);
+        self.counters.departed += (before - self.vehicles.len()) as u64;
+    }
+
+    fn release_arrivals(&mut self) {
+        let now = self.time();
+        while let Some(a) = self.arrivals.get(self.next_arrival) {
+            if a.time > now {
+                break;
+            }
+            let q = match a.origin {
+                Origin::Mainline => 0,
+                Origin::OnRamp => 1,
+            };
+            self.queues[q].push_back(a.clone());
+            self.counters.arrived += 1;
+            self.next_arrival += 1;
+        }
+    }
+
+    /// Highest safe insertion speed on `lane` for a driver, or None when there is no room.
+    fn insertion_speed(&self, lane: u8, a: &Arrival) -> Option<f64> {
+        let p = &a.driver.idm;
+        let v_max = p.desired_speed.min(self.road.speed_limit);
+        let Some(l) = self.index.rearmost(lane) else { return Some(v_max) };
+        let lead = &self.vehicles[l];
+        let len = self.spec.fleet.length_m;
+        let gap = lead.state.x - self.road.x_start - 0.5 * (lead.dims.length + len);
+        if gap < p.min_gap + 0.5 {
+            return None;
+        }
+        // The fastest speed, in 10 % steps, at which IDM would not brake harder than b; never
+        // slower than the leader, so that a queue at the origin does not enter at a crawl.
+        let v_min = v_max.min(lead.state.speed);
+        (0..=10)
+            .map(|k| v_max * f64::from(10 - k) / 10.0)
+            .filter(|&v| v >= v_min)
+            .find(|&v| p.accel(v, gap, lead.state.speed) >= -p.comfort_decel)
+    }
+
+    fn insert(&mut self) {
+        let road = self.road.clone();
+        for q in 0..2 {
+            let lanes: Vec<u8> = if q == 0 { (road.first_main_lane()..road.lanes).collect() } else { vec![0] };
+            if let Some(a) = self.queues[q].front() {
+                let mut best: Option<(f64, u8)> = None;
+                for &lane in &lanes {
+                    if let Some(v) = self.insertion_speed(lane, a) {
+                        // Off-ramp drivers keep right unless the right lane is much slower.
+                        let score = if a.destination == Destination::OffRamp && lane == road.first_main_lane() {
+                            v * 1.25
+                        } else {
+                            v
+                        };
+                        let rear = self.index.rearmost(lane).map_or(f64::INFINITY, |s| self.vehicles[s].state.x);
+                        if best.is_none_or(|(b, bl)| {
+                            let brear = self.index.rearmost(bl).map_or(f64::INFINITY, |s| self.vehicles[s].state.x);
+                            score > b || (score == b && rear > brear)
+                        }) {
+                            best = Some((score, lane));
+                        }
+                    }
+                }
+                let Some((_, lane)) = best else { continue };
+                let a = self.queues[q].pop_front().expect("head exists");
+                let speed = self.insertion_speed(lane, &a).unwrap_or(0.0);
+                let kind = if a.fleet_draw < self.spec.fleet.penetration { VehicleKind::Cav } else { VehicleKind::Hv };
+                let v = Vehicle {
+                    id: self.next_id,
+                    kind,
+                    origin: a.origin,
+                    destination: a.destination,
+                    dims: dimensions(&self.spec.fleet),
+                    driver: a.driver,
+                    state: KinematicState { x: road.x_start, y: road.lane_centre(lane), heading: 0.0, speed },
+                    accel: 0.0,
+                    steer: 0.0,
+                    lane,
+                    target_lane: None,
+                    last_change_end: f64::NEG_INFINITY,
+                    arrival_time: a.time,
+                    script: None,
+                    left_weaving_zone: false,
+                };
+                self.next_id += 1;
+                self.vehicles.push(v);
+                self.index.push_rear(lane, self.vehicles.len() - 1);
+                self.counters.entered += 1;
+                // One insertion per origin and step: lanes filled in the same step would start
+                // side by side and stay so, which no real traffic does.
+                break;
+            }
+        }
+    }
+
+    fn detect_collisions(&mut self) {
+        let mut now_touching = BTreeSet::new();
+        let max_len = self.spec.fleet.length_m * 1.5;
+        for lane in 0..self.road.lanes {
+            let l = self.index.lane(lane);
+            for (k, &a) in l.iter().enumerate() {
+                let va = &self.vehicles[a as usize];
+                for &b in &l[k + 1..] {
+                    let vb = &self.vehicles[b as usize];
+                    if vb.state.x - va.state.x > max_len {
+                        break;
+                    }
+                    if rectangles_overlap(va, vb) {
+                        now_touching.insert((va.id.min(vb.id), va.id.max(vb.id)));
+                    }
+                }
+            }
+        }
+        let t = self.time();
+        for &(a, b) in now_touching.difference(&self.contacts) {
+            self.counters.collisions += 1;
+            if self.events.len() < MAX_EVENTS {
+                let x = self.vehicles.iter().find(|v| v.id == a).map_or(f64::NAN, |v| v.state.x);
+                self.events.push(CollisionEvent { time_s: t, id_a: a, id_b: b, x_m: x });
+            }
+        }
+        self.contacts = now_touching;
+    }
+
+    fn record_cumulative(&mut self) {
+        let c = self.counters;
+        self.cumulative.push(CumulativeRow {
+            time_s: self.time(),
+            arrived: c.arrived,
+            entered: c.entered,
+            queued: self.queued(),
+            in_network: self.vehicles.len() as u64,
+            departed: c.departed,
+            passed_weaving_end: c.passed_weaving_end,
+            misses: c.misses,
+        });
+    }
+
+    fn record(&mut self) {
+        let dt = self.spec.dt_s;
+        let rec = (self.spec.record_interval_s / dt).round().max(1.0) as u64;
+        if self.step.is_multiple_of(rec) || self.finished() {
+            self.record_cumulative();
+        }
+        let t = self.time();
+        let per_min = (60.0 / dt).round() as u64;
+        let warm = (self.spec.warmup_s / dt).round() as u64;
+        if t > 0.0 && (self.step - warm).is_multiple_of(per_min) {
+            let row = self.minute.row(t - 60.0, 60.0, self.road.weaving_end, f64::from(self.road.lanes));
+            self.aggregates.push(row);
+            self.total.ttd += self.minute.ttd;
+            self.total.tts += self.minute.tts;
+            self.total.exits += self.minute.exits;
+            self.total.misses += self.minute.misses;
+            self.minute = EdieAccumulator::default();
+        }
+    }
+
+    /// Per-cell state of the weaving zone (lane-major order: lane 0 cells first).
+    pub fn cell_states(&self) -> Vec<CellState> {
+        let mut cells = vec![CellState::default(); self.road.cell_count()];
+        let mut off = vec![0u32; cells.len()];
+        for v in &self.vehicles {
+            if let Some(c) = self.road.cell_of(v.lane, v.state.x) {
+                cells[c].count += 1;
+                cells[c].mean_speed += v.state.speed;
+                off[c] += u32::from(self.road.lanes_to_go(v.lane, v.destination) > 0);
+            }
+        }
+        for (c, o) in cells.iter_mut().zip(off) {
+            if c.count > 0 {
+                c.mean_speed /= f64::from(c.count);
+                c.lane_change_occupancy = f64::from(o) / f64::from(c.count);
+            }
+        }
+        cells
+    }
+
+    /// The metrics of the run so far (the measured period covers the full minutes recorded).
+    pub fn metrics(&self, controller: &dyn Controller, wall_seconds: f64) -> Metrics {
+        let mut tot = self.total.clone();
+        tot.ttd += self.minute.ttd;
+        tot.tts += self.minute.tts;
+        tot.exits += self.minute.exits;
+        tot.misses += self.minute.misses;
+        let measured = self.time().max(0.0);
+        let hours = measured / 3600.0;
+        Metrics {
+            scenario: self.spec.name.clone(),
+            controller: controller.name().to_string(),
+            penetration: self.spec.fleet.penetration,
+            seed: self.seed,
+            duration_s: measured,
+            warmup_s: self.spec.warmup_s,
+            space_mean_speed_kmh: if tot.tts > 0.0 { tot.ttd / tot.tts * 3.6 } else { 0.0 },
+            exit_flow_veh_per_lane_h: if hours > 0.0 {
+                tot.exits as f64 / hours / f64::from(self.road.lanes)
+            } else {
+                0.0
+            },
+            misses: tot.misses,
+            collisions: self.counters.collisions,
+            arrived: self.counters.arrived,
+            entered: self.counters.entered,
+            departed: self.counters.departed,
+            in_network_end: self.vehicles.len() as u64,
+            queued_end: self.queued(),
+            vehicle_updates: self.vehicle_updates,
+            wall_seconds,
+            capacity: capacity_drop(&self.aggregates),
+            controller_stats: controller.stats().into_iter().collect(),
+            collision_events: self.events.clone(),
+        }
+    }
+}
+
+/// Command of a scripted vehicle: reach the profile's speed at the end of the step, keep the lane.
+fn scripted_command(view: &WorldView<'_>, slot: usize, profile: &[[f64; 2]]) -> Command {
+    let v = &view.vehicles[slot];
+    let t_next = view.time + view.dt - v.arrival_time;
+    let target = speed_at(profile, t_next);
+    let steer = steer_to(
+        &view.drivers.lateral,
+        &v.dims.bicycle,
+        v.state.y,
+        v.state.heading,
+        v.state.speed,
+        view.road.lane_centre(v.lane),
+        view.fleet.max_steer_rad,
+    );
+    Command { accel: (target - v.state.speed) / view.dt, steer, target_lane: None }
+}
+
+/// Linear interpolation of a (time, speed) profile, held constant outside its range.
+pub fn speed_at(profile: &[[f64; 2]], t: f64) -> f64 {
+    let k = profile.partition_point(|p| p[0] <= t);
+    if k == 0 {
+        return profile[0][1];
+    }
+    if k == profile.len() {
+        return profile[k - 1][1];
+    }
+    let (a, b) = (profile[k - 1], profile[k]);
+    a[1] + (b[1] - a[1]) * (t - a[0]) / (b[0] - a[0])
+}

@@ -1,0 +1,238 @@
+//! Range checks of a parsed scenario; each failure names the field by its dotted path.
+
+use crate::error::ScenarioError;
+use crate::spec::{Dist, DriverSpec, ScenarioSpec};
+
+type R = Result<(), ScenarioError>;
+
+fn finite(field: &str, v: f64) -> R {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(field, format!("must be a finite number, got {v}")))
+    }
+}
+
+fn positive(field: &str, v: f64) -> R {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(field, format!("must be positive, got {v}")))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> R {
+    finite(field, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(field, format!("must not be negative, got {v}")))
+    }
+}
+
+fn in_range(field: &str, v: f64, lo: f64, hi: f64) -> R {
+    finite(field, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(field, format!("must lie in [{lo}, {hi}], got {v}")))
+    }
+}
+
+/// Checks a distribution whose every draw must be positive.
+fn positive_dist(field: &str, d: &Dist) -> R {
+    non_negative_dist(field, d)?;
+    let lo = match *d {
+        Dist::Fixed { value } => value,
+        Dist::Uniform { min, .. } | Dist::Normal { min, .. } => min,
+    };
+    positive(&format!("{field}.{}", if matches!(d, Dist::Fixed { .. }) { "value" } else { "min" }), lo)
+}
+
+fn non_negative_dist(field: &str, d: &Dist) -> R {
+    match *d {
+        Dist::Fixed { value } => non_negative(&format!("{field}.value"), value),
+        Dist::Uniform { min, max } => {
+            non_negative(&format!("{field}.min"), min)?;
+            non_negative(&format!("{field}.max"), max)?;
+            if max < min {
+                return Err(ScenarioError::invalid(
+                    format!("{field}.max"),
+                    format!("must be >= min ({min}), got {max}"),
+                ));
+            }
+            Ok(())
+        }
+        Dist::Normal { mean, sd, min, max } => {
+            non_negative(&format!("{field}.mean"), mean)?;
+            non_negative(&format!("{field}.sd"), sd)?;
+            non_negative(&format!("{field}.min"), min)?;
+            non_negative(&format!("{field}.max"), max)?;
+            if max < min {
+                return Err(ScenarioError::invalid(
+                    format!("{field}.max"),
+                    format!("must be >= min ({min}), got {max}"),
+                ));
+            }
+            if mean < min || mean > max {
+                return Err(ScenarioError::invalid(
+                    format!("{field}.mean"),
+                    format!("must lie in [min, max] = [{min}, {max}], got {mean}"),
+                ));
+            }
+            Ok(())
+        }
+    }
+}
+
+fn drivers(d: &DriverSpec) -> R {
+    positive_dist("drivers.desired_speed_kmh", &d.desired_speed_kmh)?;
+    positive_dist("drivers.time_gap_s", &d.time_gap_s)?;
+    positive_dist("drivers.max_accel", &d.max_accel)?;
+    positive_dist("drivers.comfort_decel", &d.comfort_decel)?;
+    non_negative_dist("drivers.min_gap_m", &d.min_gap_m)?;
+    positive("drivers.delta", d.delta)?;
+    non_negative_dist("drivers.politeness", &d.politeness)?;
+    non_negative_dist("drivers.threshold", &d.threshold)?;
+    positive("drivers.safe_decel", d.safe_decel)?;
+    let w = &d.weaving;
+    positive("drivers.weaving.urgency_distance_m", w.urgency_distance_m)?;
+    non_negative("drivers.weaving.bias", w.bias)?;
+    non_negative("drivers.weaving.bias_urgent", w.bias_urgent)?;
+    in_range("drivers.weaving.slowdown", w.slowdown, 0.0, 0.9)?;
+    non_negative("drivers.weaving.cooldown_s", w.cooldown_s)?;
+    let l = &d.lateral;
+    positive("drivers.lateral.k_lateral", l.k_lateral)?;
+    positive("drivers.lateral.max_lateral_speed", l.max_lateral_speed)?;
+    positive("drivers.lateral.k_heading", l.k_heading)?;
+    Ok(())
+}
+
+impl ScenarioSpec {
+    /// Check every value; the error names the first offending field.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        if self.name.trim().is_empty() {
+            return Err(ScenarioError::invalid("name", "must not be empty"));
+        }
+        positive("dt_s", self.dt_s)?;
+        if self.dt_s > 1.0 {
+            return Err(ScenarioError::invalid("dt_s", format!("must be at most 1 s, got {}", self.dt_s)));
+        }
+        positive("duration_s", self.duration_s)?;
+        non_negative("warmup_s", self.warmup_s)?;
+        positive("record_interval_s", self.record_interval_s)?;
+
+        let r = &self.road;
+        if !(1..=4).contains(&r.main_lanes) {
+            return Err(ScenarioError::invalid("road.main_lanes", format!("must be 1 to 4, got {}", r.main_lanes)));
+        }
+        positive("road.lane_width_m", r.lane_width_m)?;
+        positive("road.speed_limit_kmh", r.speed_limit_kmh)?;
+        non_negative("road.upstream_m", r.upstream_m)?;
+        positive("road.weaving_m", r.weaving_m)?;
+        non_negative("road.downstream_m", r.downstream_m)?;
+        if r.cells_per_lane == 0 {
+            return Err(ScenarioError::invalid("road.cells_per_lane", "must be at least 1"));
+        }
+        let lanes = r.main_lanes + u8::from(r.auxiliary_lane);
+
+        if let Some(dm) = &self.demand {
+            positive("demand.bin_s", dm.bin_s)?;
+            if dm.total_veh_h.is_empty() {
+                return Err(ScenarioError::invalid("demand.total_veh_h", "must list at least one bin"));
+            }
+            for (i, &q) in dm.total_veh_h.iter().enumerate() {
+                non_negative(&format!("demand.total_veh_h[{i}]"), q)?;
+            }
+            if let Some(q) = dm.warmup_veh_h {
+                non_negative("demand.warmup_veh_h", q)?;
+            }
+            let od = dm.od;
+            for (n, v) in [("ff", od.ff), ("fr", od.fr), ("rf", od.rf), ("rr", od.rr)] {
+                in_range(&format!("demand.od.{n}"), v, 0.0, 1.0)?;
+            }
+            let sum = od.ff + od.fr + od.rf + od.rr;
+            if (sum - 1.0).abs() > 1e-6 {
+                return Err(ScenarioError::invalid("demand.od", format!("shares must sum to 1, got {sum}")));
+            }
+            if !r.auxiliary_lane && od.fr + od.rf + od.rr > 0.0 {
+                return Err(ScenarioError::invalid("demand.od", "ramp movements need road.auxiliary_lane = true"));
+            }
+        }
+
+        let f = &self.fleet;
+        in_range("fleet.penetration", f.penetration, 0.0, 1.0)?;
+        positive("fleet.length_m", f.length_m)?;
+        positive("fleet.width_m", f.width_m)?;
+        positive("fleet.lf_m", f.lf_m)?;
+        positive("fleet.lr_m", f.lr_m)?;
+        if f.width_m >= r.lane_width_m {
+            return Err(ScenarioError::invalid("fleet.width_m", "must be narrower than road.lane_width_m"));
+        }
+        positive("fleet.max_accel", f.max_accel)?;
+        positive("fleet.max_brake", f.max_brake)?;
+        in_range("fleet.max_steer_rad", f.max_steer_rad, 1e-3, 1.2)?;
+
+        drivers(&self.drivers)?;
+
+        let x_lo = -r.upstream_m;
+        let x_hi = r.weaving_m + r.downstream_m;
+        for (i, s) in self.scripted.iter().enumerate() {
+            let p = format!("scripted[{i}]");
+            if s.lane >= lanes {
+                return Err(ScenarioError::invalid(
+                    format!("{p}.lane"),
+                    format!("road has {lanes} lanes, got lane {}", s.lane),
+                ));
+            }
+            in_range(&format!("{p}.x_m"), s.x_m, x_lo, x_hi)?;
+            if s.profile.is_empty() {
+                return Err(ScenarioError::invalid(
+                    format!("{p}.profile"),
+                    "must hold at least one (time, speed) point",
+                ));
+            }
+            let mut last_t = f64::NEG_INFINITY;
+            for (k, pt) in s.profile.iter().enumerate() {
+                non_negative(&format!("{p}.profile[{k}].time"), pt[0])?;
+                non_negative(&format!("{p}.profile[{k}].speed"), pt[1])?;
+                if pt[0] <= last_t {
+                    return Err(ScenarioError::invalid(format!("{p}.profile[{k}].time"), "times must increase"));
+                }
+                last_t = pt[0];
+            }
+        }
+        for (i, v) in self.vehicles.iter().enumerate() {
+            let p = format!("vehicles[{i}]");
+            if v.lane >= lanes {
+                return Err(ScenarioError::invalid(
+                    format!("{p}.lane"),
+                    format!("road has {lanes} lanes, got lane {}", v.lane),
+                ));
+            }
+            in_range(&format!("{p}.x_m"), v.x_m, x_lo, x_hi)?;
+            non_negative(&format!("{p}.speed_mps"), v.speed_mps)?;
+            if !matches!(v.kind.as_str(), "hv" | "cav") {
+                return Err(ScenarioError::invalid(
+                    format!("{p}.kind"),
+                    format!("must be \"hv\" or \"cav\", got {:?}", v.kind),
+                ));
+            }
+            match v.destination.as_str() {
+                "mainline" => {}
+                "offramp" if r.auxiliary_lane => {}
+                _ => {
+                    return Err(ScenarioError::invalid(
+                        format!("{p}.destination"),
+                        format!(
+                            "must be \"mainline\" or (with an auxiliary lane) \"offramp\", got {:?}",
+                            v.destination
+                        ),
+                    ))
+                }
+            }
+        }
+        Ok(())
+    }
+}
