@@ -72,6 +72,9 @@ impl BicycleParams {
         } else {
             (s.speed * dt + 0.5 * accel * dt * dt, s.speed + accel * dt)
         };
+        if steer == 0.0 && s.heading == 0.0 {
+            return KinematicState { x: s.x + len, y: s.y, heading: 0.0, speed: v_new };
+        }
         let beta = self.slip_angle(steer);
         let kappa = beta.sin() / self.lr;
         let course = s.heading + beta;

@@ -32,19 +32,26 @@ pub struct WorldView<'a> {
     pub time: f64,
     /// Step length [s].
     pub dt: f64,
+    /// Step counter since the start of the run.
+    pub step: u64,
 }
 
 impl<'a> WorldView<'a> {
     /// Slot of the nearest vehicle ahead of vehicle `slot` on `lane`.
     pub fn leader(&self, slot: usize, lane: u8) -> Option<usize> {
-        let v = &self.vehicles[slot];
-        self.index.leader(self.vehicles, lane, v.state.x, v.id)
+        self.index.leader_of(self.vehicles, slot, lane)
     }
 
     /// Slot of the nearest vehicle behind vehicle `slot` on `lane`.
     pub fn follower(&self, slot: usize, lane: u8) -> Option<usize> {
-        let v = &self.vehicles[slot];
-        self.index.follower(self.vehicles, lane, v.state.x, v.id)
+        self.index.follower_of(self.vehicles, slot, lane)
+    }
+
+    /// Whether the driver of `slot` takes a lane-change decision at this step (every
+    /// `decision_interval_s`, staggered by vehicle id).
+    pub fn decides_lane_now(&self, slot: usize) -> bool {
+        let every = (self.drivers.weaving.decision_interval_s / self.dt).round().max(1.0) as u64;
+        (self.step + u64::from(self.vehicles[slot].id)).is_multiple_of(every)
     }
 
     /// (gap [m], leader speed [m/s]) from `follower` to `leader`.

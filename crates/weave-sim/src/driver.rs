@@ -82,7 +82,7 @@ fn choose_lane_change(view: &WorldView<'_>, slot: usize, p: &IdmParams, u: f64) 
     let me = &view.vehicles[slot];
     let road = view.road;
     let w = &view.drivers.weaving;
-    if view.time - me.last_change_end < w.cooldown_s {
+    if !view.decides_lane_now(slot) || view.time - me.last_change_end < w.cooldown_s {
         return None;
     }
     let n = road.lanes_to_go(me.lane, me.destination);

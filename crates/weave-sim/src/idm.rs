@@ -40,7 +40,18 @@ const MIN_GAP_EPS: f64 = 0.01;
 impl IdmParams {
     /// Acceleration on a free road [m/s^2].
     pub fn free_accel(&self, v: f64) -> f64 {
-        self.max_accel * (1.0 - (v / self.desired_speed).powf(self.delta))
+        self.max_accel * (1.0 - self.speed_ratio_pow(v))
+    }
+
+    /// (v / v_0)^delta, with a fast path for the usual delta = 4.
+    fn speed_ratio_pow(&self, v: f64) -> f64 {
+        let r = v / self.desired_speed;
+        if self.delta == 4.0 {
+            let r2 = r * r;
+            r2 * r2
+        } else {
+            r.powf(self.delta)
+        }
     }
 
     /// Desired dynamic gap s*(v, dv) [m].
@@ -66,7 +77,7 @@ impl IdmParams {
 
     /// Equilibrium gap at speed v < v_0 [m].
     pub fn equilibrium_gap(&self, v: f64) -> f64 {
-        (self.min_gap + v * self.time_gap) / (1.0 - (v / self.desired_speed).powf(self.delta)).sqrt()
+        (self.min_gap + v * self.time_gap) / (1.0 - self.speed_ratio_pow(v)).sqrt()
     }
 
     /// The same driver with another desired speed.

@@ -28,6 +28,9 @@ pub fn steer_to(
     y_target: f64,
     max_steer: f64,
 ) -> f64 {
+    if y == y_target && heading == 0.0 {
+        return 0.0;
+    }
     let v = speed.max(0.5);
     let vy = (gains.k_lateral * (y_target - y)).clamp(-gains.max_lateral_speed, gains.max_lateral_speed);
     let psi_star = (vy / v).clamp(-MAX_HEADING, MAX_HEADING).asin();

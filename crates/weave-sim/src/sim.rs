@@ -48,6 +48,11 @@ pub struct CollisionEvent {
 /// Lateral error [m] and heading [rad] below which a lane change counts as finished.
 const LC_DONE_Y: f64 = 0.15;
 const LC_DONE_PSI: f64 = 0.02;
+/// A lane-keeping vehicle this close to its lane centre [m] and this straight [rad] is snapped onto
+/// the centre line: the controller would converge there anyway, and straight driving needs no
+/// trigonometry.
+const SNAP_Y: f64 = 1e-4;
+const SNAP_PSI: f64 = 1e-5;
 /// Collision events kept in the metrics.
 const MAX_EVENTS: usize = 100;
 
@@ -215,6 +220,7 @@ impl Simulation {
             drivers: &self.spec.drivers,
             time: self.time(),
             dt: self.spec.dt_s,
+            step: self.step,
         }
     }
 
@@ -252,6 +258,7 @@ impl Simulation {
             drivers: &self.spec.drivers,
             time: -self.spec.warmup_s + self.step as f64 * self.spec.dt_s,
             dt: self.spec.dt_s,
+            step: self.step,
         };
         for (slot, v) in self.vehicles.iter().enumerate() {
             self.commands[slot] = match v.kind {
@@ -299,6 +306,13 @@ impl Simulation {
         let road = &self.road;
         for v in &mut self.vehicles {
             v.lane = road.lane_at(v.state.y);
+            if v.target_lane.is_none() {
+                let c = road.lane_centre(v.lane);
+                if (v.state.y - c).abs() < SNAP_Y && v.state.heading.abs() < SNAP_PSI {
+                    v.state.y = c;
+                    v.state.heading = 0.0;
+                }
+            }
             if let Some(t) = v.target_lane {
                 if v.lane == t
                     && (v.state.y - road.lane_centre(t)).abs() < LC_DONE_Y

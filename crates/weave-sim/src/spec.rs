@@ -205,6 +205,14 @@ pub struct WeavingSpec {
     pub slowdown: f64,
     /// Cool-down after a completed lane change before the next may start [s].
     pub cooldown_s: f64,
+    /// Interval between a driver's lane-change decisions [s]; drivers are staggered by id so that
+    /// an equal share decides at every step. Car-following is updated every step.
+    #[serde(default = "default_decision_interval")]
+    pub decision_interval_s: f64,
+}
+
+fn default_decision_interval() -> f64 {
+    1.0
 }
 
 /// Gains of the steering controller that moves a vehicle to a lane centre.

@@ -102,6 +102,7 @@ fn drivers(d: &DriverSpec) -> R {
     non_negative("drivers.weaving.bias_urgent", w.bias_urgent)?;
     in_range("drivers.weaving.slowdown", w.slowdown, 0.0, 0.9)?;
     non_negative("drivers.weaving.cooldown_s", w.cooldown_s)?;
+    positive("drivers.weaving.decision_interval_s", w.decision_interval_s)?;
     let l = &d.lateral;
     positive("drivers.lateral.k_lateral", l.k_lateral)?;
     positive("drivers.lateral.max_lateral_speed", l.max_lateral_speed)?;
