@@ -34,6 +34,8 @@ pub struct WorldView<'a> {
     pub dt: f64,
     /// Step counter since the start of the run.
     pub step: u64,
+    /// Steps between a driver's lane-change decisions.
+    pub decision_every: u64,
 }
 
 impl<'a> WorldView<'a> {
@@ -50,7 +52,7 @@ impl<'a> WorldView<'a> {
     /// Whether the driver of `slot` takes a lane-change decision at this step (every
     /// `decision_interval_s`, staggered by vehicle id).
     pub fn decides_lane_now(&self, slot: usize) -> bool {
-        let every = (self.drivers.weaving.decision_interval_s / self.dt).round().max(1.0) as u64;
+        let every = self.decision_every;
         (self.step + u64::from(self.vehicles[slot].id)).is_multiple_of(every)
     }
 

@@ -80,8 +80,14 @@ impl Road {
 
     /// The lane containing lateral position y (clamped to the road).
     pub fn lane_at(&self, y: f64) -> u8 {
-        let i = (y / self.lane_width).floor();
-        i.clamp(0.0, f64::from(self.lanes - 1)) as u8
+        // At most five lanes: counting the borders below y beats a division and a saturating cast.
+        let mut lane = 0u8;
+        let mut border = self.lane_width;
+        while lane + 1 < self.lanes && y >= border {
+            lane += 1;
+            border += self.lane_width;
+        }
+        lane
     }
 
     /// Lanes overlapped by the lateral interval [lo, hi] (at most two for a car on a normal lane).

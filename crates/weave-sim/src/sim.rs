@@ -171,6 +171,10 @@ impl Simulation {
         -self.spec.warmup_s + self.step as f64 * self.spec.dt_s
     }
 
+    fn decision_every(&self) -> u64 {
+        (self.spec.drivers.weaving.decision_interval_s / self.spec.dt_s).round().max(1.0) as u64
+    }
+
     /// Whether the run has reached its end.
     pub fn finished(&self) -> bool {
         self.step >= self.steps_total
@@ -221,6 +225,7 @@ impl Simulation {
             time: self.time(),
             dt: self.spec.dt_s,
             step: self.step,
+            decision_every: self.decision_every(),
         }
     }
 
@@ -259,6 +264,7 @@ impl Simulation {
             time: -self.spec.warmup_s + self.step as f64 * self.spec.dt_s,
             dt: self.spec.dt_s,
             step: self.step,
+            decision_every: self.decision_every(),
         };
         for (slot, v) in self.vehicles.iter().enumerate() {
             self.commands[slot] = match v.kind {

@@ -76,6 +76,9 @@ pub struct Vehicle {
 impl Vehicle {
     /// Half of the lateral extent of the rotated rectangle [m].
     pub fn half_lateral_extent(&self) -> f64 {
+        if self.state.heading == 0.0 {
+            return 0.5 * self.dims.width;
+        }
         let (s, c) = self.state.heading.sin_cos();
         0.5 * self.dims.length * s.abs() + 0.5 * self.dims.width * c.abs()
     }
