@@ -171,3 +171,15 @@ fn platoon_follows_the_scripted_leader_without_collision() {
     assert_eq!(sim.counters().collisions, 0);
     assert!(min_gap > 2.0, "min gap {min_gap}");
 }
+
+#[test]
+fn hdm_cavs_reproduce_the_hv_only_run() {
+    let run = |pen: f64| {
+        let mut s = common::peak(3.0);
+        s.fleet.penetration = pen;
+        let mut sim = Simulation::new(s, 9);
+        sim.run(&mut Hdm, |_| {});
+        (sim.aggregates().to_vec(), sim.cumulative().to_vec())
+    };
+    assert_eq!(run(0.0), run(0.7));
+}
