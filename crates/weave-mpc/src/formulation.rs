@@ -1,0 +1,287 @@
+//! The QP of one lane decision (keep, or change to the adjacent lane toward the destination).
+//!
+//! Decision variables, in this order: inputs u_0..u_{P-1} (2 each), states x_1..x_P (4 each),
+//! one non-negative slack per step, neighbour and circle pair (9 M per step), and one auxiliary
+//! zeta_t per step equal to the sum of that step's slacks. With P = 16 and M = 4 neighbours that
+//! is 32 + 64 + 576 + 16 = 688 variables.
+//!
+//! Cost (constant terms kept in [`Layout::constant`] so that two decisions compare on full cost):
+//!
+//! J = a_eff sum_t |u_t|^2 + sum_t chi^t zeta_t^2 + a_x (p_x,P - p^_x)^2 + a_y (p_y,P - p_y,d)^2
+//!     + a_vel sum_t (v_t - v_f)^2
+//!
+//! Constraints: the linear dynamics from x_0; zeta_t = sum of the step's slacks; the terminal
+//! lateral position p_y,P at the centre of the kept or target lane; bounds on inputs, speed,
+//! heading and lateral position; and per step, neighbour j and circle pair (l, w) the safety row
+//! linearised around the reference trajectory,
+//!
+//! n' (p_l(x_t) - q_jw,t) + iota >= d,   n = (p^_l,t - q_jw,t) / |p^_l,t - q_jw,t|, iota >= 0,
+//!
+//! where p_l(x) = (p_x + c_l, p_y + c_l psi) is the small-heading position of the ego circle at
+//! offset c_l in {l_f, 0, -l_r} and p^ its value on the reference. The safe distance is
+//! d = 2 r + margin, plus a time gap tau times the speed of the rear vehicle of the pair for a
+//! leader (the ego's reference speed) or a follower (the follower's speed), so that the ego never
+//! tailgates and never cuts in too close.
+
+use crate::model::LinearBicycle;
+use crate::qp::QpProblem;
+
+/// Weights of the cost terms relative to safety (the upper level may set them per cell).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MpcWeights {
+    pub effort: f64,
+    pub exit_x: f64,
+    pub exit_y: f64,
+    pub vel: f64,
+    /// Weight of the MOBIL-style impact term (evaluated outside the QP, a constant per decision).
+    pub acc: f64,
+}
+
+impl MpcWeights {
+    /// The conventional weights of the paper.
+    pub const CONVENTIONAL: MpcWeights = MpcWeights { effort: 0.05, exit_x: 0.25, exit_y: 0.5, vel: 0.5, acc: 0.05 };
+}
+
+/// Algorithm settings with their defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MpcConfig {
+    /// Horizon P [steps] (16).
+    pub horizon: usize,
+    /// Step [s] (0.2).
+    pub dt: f64,
+    /// Decay chi of the safety cost per step (0.9).
+    pub chi: f64,
+    /// Radius r of each of the three circles [m] (1.5: covers a 5 m x 2 m car with circles at
+    /// the axles, l_f = l_r = 1.4 m).
+    pub circle_radius: f64,
+    /// Extra distance on top of 2 r [m] (0.5).
+    pub margin: f64,
+    /// Time gap tau toward leaders and followers [s] (1.0).
+    pub time_gap: f64,
+    /// Largest heading [rad] (0.3).
+    pub max_heading: f64,
+}
+
+impl Default for MpcConfig {
+    fn default() -> Self {
+        Self { horizon: 16, dt: 0.2, chi: 0.9, circle_radius: 1.5, margin: 0.5, time_gap: 1.0, max_heading: 0.3 }
+    }
+}
+
+/// How a neighbour relates to the ego, which decides the time-gap part of the safe distance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    Leader,
+    Follower,
+}
+
+/// A neighbour's predicted trajectory: (p_x, p_y, psi) [m, m, rad] for steps 1..=P, and speed [m/s].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Neighbour {
+    pub traj: Vec<[f64; 3]>,
+    pub speed: f64,
+    pub role: Role,
+    /// l_f and l_r of the neighbour [m].
+    pub lf: f64,
+    pub lr: f64,
+}
+
+/// Everything one QP needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaneProblem {
+    /// Current state [p_x, p_y, psi, v].
+    pub x0: [f64; 4],
+    pub lf: f64,
+    pub lr: f64,
+    /// Terminal lateral position (centre of the kept or target lane) [m].
+    pub y_terminal: f64,
+    /// Bounds of the lateral position of the centre of gravity over the horizon [m].
+    pub y_min: f64,
+    pub y_max: f64,
+    /// Speed limit [m/s].
+    pub v_max: f64,
+    /// Input bounds [a_x, delta_f].
+    pub u_min: [f64; 2],
+    pub u_max: [f64; 2],
+    /// Free-flow projection of p_x at the end of the horizon [m].
+    pub px_hat: f64,
+    /// Centre of the destination lane [m].
+    pub y_dest: f64,
+    /// Free-flow speed v_f [m/s].
+    pub v_free: f64,
+    /// Reference states for steps 1..=P (previous plan shifted, or constant speed).
+    pub reference: Vec<[f64; 4]>,
+    pub neighbours: Vec<Neighbour>,
+    pub weights: MpcWeights,
+    pub config: MpcConfig,
+}
+
+/// Where each variable sits, and the constant part of the cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layout {
+    pub horizon: usize,
+    pub neighbours: usize,
+    /// Cost terms not in the QP objective.
+    pub constant: f64,
+}
+
+impl Layout {
+    /// Input k of step t (t in 0..P).
+    pub fn u(&self, t: usize, k: usize) -> usize {
+        2 * t + k
+    }
+    /// State i of step t (t in 1..=P).
+    pub fn x(&self, t: usize, i: usize) -> usize {
+        2 * self.horizon + 4 * (t - 1) + i
+    }
+    /// Slack of step t (1..=P), neighbour j, circle pair c (0..9).
+    pub fn slack(&self, t: usize, j: usize, c: usize) -> usize {
+        6 * self.horizon + (t - 1) * 9 * self.neighbours + 9 * j + c
+    }
+    /// Auxiliary zeta_t (t in 1..=P).
+    pub fn zeta(&self, t: usize) -> usize {
+        6 * self.horizon + 9 * self.neighbours * self.horizon + (t - 1)
+    }
+    pub fn n(&self) -> usize {
+        7 * self.horizon + 9 * self.neighbours * self.horizon
+    }
+}
+
+struct Rows {
+    a: Vec<(usize, usize, f64)>,
+    b: Vec<f64>,
+}
+
+impl Rows {
+    fn push(&mut self, entries: &[(usize, f64)], rhs: f64) {
+        let r = self.b.len();
+        self.a.extend(entries.iter().map(|&(j, v)| (r, j, v)));
+        self.b.push(rhs);
+    }
+}
+
+/// Build the QP of `p`.
+pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
+    let h = p.config.horizon;
+    let m = p.neighbours.len();
+    let w = p.weights;
+    let lay = Layout {
+        horizon: h,
+        neighbours: m,
+        constant: w.exit_x * p.px_hat * p.px_hat
+            + w.exit_y * p.y_dest * p.y_dest
+            + w.vel * h as f64 * p.v_free * p.v_free,
+    };
+    let n = lay.n();
+    let model = LinearBicycle::new(p.x0[3], p.lf, p.lr, p.config.dt);
+
+    // Objective.
+    let mut pm = Vec::new();
+    let mut q = vec![0.0; n];
+    for t in 0..h {
+        for k in 0..2 {
+            pm.push((lay.u(t, k), lay.u(t, k), 2.0 * w.effort));
+        }
+    }
+    for t in 1..=h {
+        pm.push((lay.x(t, 3), lay.x(t, 3), 2.0 * w.vel));
+        q[lay.x(t, 3)] -= 2.0 * w.vel * p.v_free;
+        pm.push((lay.zeta(t), lay.zeta(t), 2.0 * p.config.chi.powi(t as i32)));
+    }
+    pm.push((lay.x(h, 0), lay.x(h, 0), 2.0 * w.exit_x));
+    q[lay.x(h, 0)] -= 2.0 * w.exit_x * p.px_hat;
+    pm.push((lay.x(h, 1), lay.x(h, 1), 2.0 * w.exit_y));
+    q[lay.x(h, 1)] -= 2.0 * w.exit_y * p.y_dest;
+
+    // Equalities: dynamics, zeta, terminal lateral position.
+    let mut rows = Rows { a: Vec::new(), b: Vec::new() };
+    for t in 1..=h {
+        for i in 0..4 {
+            let mut e = vec![(lay.x(t, i), 1.0)];
+            let mut rhs = 0.0;
+            for k in 0..4 {
+                if model.a[i][k] != 0.0 {
+                    if t == 1 {
+                        rhs += model.a[i][k] * p.x0[k];
+                    } else {
+                        e.push((lay.x(t - 1, k), -model.a[i][k]));
+                    }
+                }
+            }
+            for k in 0..2 {
+                if model.b[i][k] != 0.0 {
+                    e.push((lay.u(t - 1, k), -model.b[i][k]));
+                }
+            }
+            rows.push(&e, rhs);
+        }
+    }
+    for t in 1..=h {
+        let mut e = vec![(lay.zeta(t), 1.0)];
+        for j in 0..m {
+            for c in 0..9 {
+                e.push((lay.slack(t, j, c), -1.0));
+            }
+        }
+        rows.push(&e, 0.0);
+    }
+    rows.push(&[(lay.x(h, 1), 1.0)], p.y_terminal);
+    let m_eq = rows.b.len();
+
+    // Inequalities: bounds.
+    for t in 0..h {
+        for k in 0..2 {
+            rows.push(&[(lay.u(t, k), 1.0)], p.u_max[k]);
+            rows.push(&[(lay.u(t, k), -1.0)], -p.u_min[k]);
+        }
+    }
+    for t in 1..=h {
+        rows.push(&[(lay.x(t, 3), 1.0)], p.v_max);
+        rows.push(&[(lay.x(t, 3), -1.0)], 0.0);
+        rows.push(&[(lay.x(t, 1), 1.0)], p.y_max);
+        rows.push(&[(lay.x(t, 1), -1.0)], -p.y_min);
+        rows.push(&[(lay.x(t, 2), 1.0)], p.config.max_heading);
+        rows.push(&[(lay.x(t, 2), -1.0)], p.config.max_heading);
+    }
+
+    // Safety rows and slack signs.
+    let offsets = [p.lf, 0.0, -p.lr];
+    let d0 = 2.0 * p.config.circle_radius + p.config.margin;
+    for t in 1..=h {
+        let r = p.reference[t - 1];
+        for (j, nb) in p.neighbours.iter().enumerate() {
+            let [qx, qy, qpsi] = nb.traj[t - 1];
+            let d = d0 + p.config.time_gap * if nb.role == Role::Leader { r[3] } else { nb.speed };
+            let nb_off = [nb.lf, 0.0, -nb.lr];
+            for (l, &cl) in offsets.iter().enumerate() {
+                let (px, py) = (r[0] + cl * r[2].cos(), r[1] + cl * r[2].sin());
+                for (wi, &cw) in nb_off.iter().enumerate() {
+                    let (cx, cy) = (qx + cw * qpsi.cos(), qy + cw * qpsi.sin());
+                    let (dx, dy) = (px - cx, py - cy);
+                    let norm = (dx * dx + dy * dy).sqrt();
+                    let (nx, ny) = if norm > 1e-9 {
+                        (dx / norm, dy / norm)
+                    } else if nb.role == Role::Leader {
+                        (-1.0, 0.0)
+                    } else {
+                        (1.0, 0.0)
+                    };
+                    let c = 3 * l + wi;
+                    // nx (p_x + c_l - cx) + ny (p_y + c_l psi - cy) + iota >= d
+                    let rhs = d - nx * (cl - cx) + ny * cy;
+                    rows.push(
+                        &[(lay.x(t, 0), -nx), (lay.x(t, 1), -ny), (lay.x(t, 2), -ny * cl), (lay.slack(t, j, c), -1.0)],
+                        -rhs,
+                    );
+                    rows.push(&[(lay.slack(t, j, c), -1.0)], 0.0);
+                }
+            }
+        }
+    }
+    (QpProblem { n, p: pm, q, a: rows.a, b: rows.b, m_eq }, lay)
+}
+
+/// A constant-speed, lane-keeping reference from state x0 (when there is no previous plan).
+pub fn constant_speed_reference(x0: [f64; 4], horizon: usize, dt: f64) -> Vec<[f64; 4]> {
+    (1..=horizon).map(|t| [x0[0] + x0[3] * dt * t as f64, x0[1], 0.0, x0[3]]).collect()
+}

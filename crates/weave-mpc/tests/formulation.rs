@@ -1,0 +1,104 @@
+use weave_mpc::formulation::{build, constant_speed_reference, LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
+use weave_mpc::model::LinearBicycle;
+use weave_mpc::{ClarabelSolver, QpSolver, QpStatus};
+
+fn lone(x0: [f64; 4], y_terminal: f64) -> LaneProblem {
+    let c = MpcConfig::default();
+    LaneProblem {
+        x0,
+        lf: 1.4,
+        lr: 1.4,
+        y_terminal,
+        y_min: 0.0,
+        y_max: 7.5,
+        v_max: 27.78,
+        u_min: [-9.0, -0.5],
+        u_max: [3.0, 0.5],
+        px_hat: x0[0] + 27.78 * c.dt * c.horizon as f64,
+        y_dest: y_terminal,
+        v_free: 27.78,
+        reference: constant_speed_reference(x0, c.horizon, c.dt),
+        neighbours: vec![],
+        weights: MpcWeights::CONVENTIONAL,
+        config: c,
+    }
+}
+
+#[test]
+fn lane_change_qp_is_solved_within_its_constraints() {
+    let p = lone([0.0, 1.875, 0.0, 20.0], 5.625);
+    let (qp, lay) = build(&p);
+    let s = ClarabelSolver::default().solve(&qp);
+    assert_eq!(s.status, QpStatus::Solved);
+    assert!(qp.max_violation(&s.x) <= 1e-6, "violation {}", qp.max_violation(&s.x));
+    assert!((s.x[lay.x(16, 1)] - 5.625).abs() < 1e-6);
+    for t in 0..16 {
+        assert!(s.x[lay.u(t, 0)] <= 3.0 + 1e-6 && s.x[lay.u(t, 0)] >= -9.0 - 1e-6);
+        assert!(s.x[lay.u(t, 1)].abs() <= 0.5 + 1e-6);
+    }
+    // Speeding up toward v_f: the first acceleration is positive.
+    assert!(s.x[lay.u(0, 0)] > 0.0);
+    assert!((qp.objective(&s.x) - s.objective).abs() < 1e-6 * (1.0 + s.objective.abs()));
+}
+
+#[test]
+fn states_follow_the_linear_model() {
+    let p = lone([10.0, 1.875, 0.0, 15.0], 5.625);
+    let (qp, lay) = build(&p);
+    let s = ClarabelSolver::default().solve(&qp);
+    let m = LinearBicycle::new(15.0, 1.4, 1.4, 0.2);
+    let mut x = p.x0;
+    for t in 1..=16 {
+        x = m.step(x, [s.x[lay.u(t - 1, 0)], s.x[lay.u(t - 1, 1)]]);
+        for (i, xi) in x.iter().enumerate() {
+            assert!((xi - s.x[lay.x(t, i)]).abs() < 1e-5, "t {t} i {i}");
+        }
+    }
+}
+
+#[test]
+fn stopped_leader_makes_the_ego_brake() {
+    let mut p = lone([0.0, 1.875, 0.0, 20.0], 1.875);
+    p.y_max = 3.75;
+    p.neighbours.push(Neighbour {
+        traj: vec![[30.0, 1.875, 0.0]; 16],
+        speed: 0.0,
+        role: Role::Leader,
+        lf: 1.4,
+        lr: 1.4,
+    });
+    let (qp, lay) = build(&p);
+    assert_eq!(qp.n, 7 * 16 + 9 * 16);
+    let s = ClarabelSolver::default().solve(&qp);
+    assert!(s.status.is_usable());
+    assert!(qp.max_violation(&s.x) <= 1e-6);
+    assert!(s.x[lay.u(0, 0)] < -1.0, "a_x(0) = {}", s.x[lay.u(0, 0)]);
+}
+
+#[test]
+fn four_neighbours_give_688_variables() {
+    let mut p = lone([0.0, 1.875, 0.0, 20.0], 5.625);
+    for (x, y, role) in [
+        (40.0, 1.875, Role::Leader),
+        (-40.0, 1.875, Role::Follower),
+        (45.0, 5.625, Role::Leader),
+        (-35.0, 5.625, Role::Follower),
+    ] {
+        let traj = (1..=16).map(|t| [x + 20.0 * 0.2 * t as f64, y, 0.0]).collect();
+        p.neighbours.push(Neighbour { traj, speed: 20.0, role, lf: 1.4, lr: 1.4 });
+    }
+    let (qp, _) = build(&p);
+    assert_eq!(qp.n, 688);
+    let s = ClarabelSolver::default().solve(&qp);
+    assert!(s.status.is_usable());
+    assert!(qp.max_violation(&s.x) <= 1e-6);
+}
+
+#[test]
+fn contradictory_bounds_are_reported_infeasible() {
+    let mut p = lone([0.0, 1.875, 0.0, 20.0], 5.625);
+    p.y_max = 3.75; // the terminal lane centre lies outside the lateral bounds
+    let (qp, _) = build(&p);
+    let s = ClarabelSolver::default().solve(&qp);
+    assert_eq!(s.status, QpStatus::PrimalInfeasible);
+}
