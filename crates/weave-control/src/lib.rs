@@ -6,10 +6,15 @@
 //! | name | controller |
 //! |---|---|
 //! | `hdm` | [`Hdm`]: CAVs drive like human drivers (IDM + MOBIL) |
+//!
+//! It also holds the [`TrajectoryPredictor`] interface of the MPC with its burn-free
+//! constant-velocity implementation.
 
 pub mod hdm;
+pub mod predictor;
 
 pub use hdm::Hdm;
+pub use predictor::{ConstantVelocity, Trajectory, TrajectoryPredictor};
 pub use weave_sim::{Command, Controller, WorldView};
 
 /// Names accepted by [`build`].

@@ -1,0 +1,46 @@
+//! HV trajectory prediction for the MPC: the [`TrajectoryPredictor`] trait and the
+//! constant-velocity baseline.
+//!
+//! A predictor returns, for each requested vehicle, its positions (p_x, p_y, psi) at the next
+//! `horizon` steps of length `dt`. Requests are batched over all CAVs of a step so that a learned
+//! predictor can run one forward pass.
+
+use weave_sim::WorldView;
+
+/// Predicted (p_x [m], p_y [m], psi [rad]) for steps 1..=horizon.
+pub type Trajectory = Vec<[f64; 3]>;
+
+/// Predicts the trajectories of surrounding vehicles.
+pub trait TrajectoryPredictor: Send + Sync {
+    fn name(&self) -> &str;
+
+    /// Trajectories of the vehicles in `slots` of `view.vehicles`, in the same order.
+    fn predict(&self, view: &WorldView<'_>, slots: &[usize], horizon: usize, dt: f64) -> Vec<Trajectory>;
+}
+
+/// Constant velocity: every vehicle keeps its speed and course (heading plus slip angle).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ConstantVelocity;
+
+impl TrajectoryPredictor for ConstantVelocity {
+    fn name(&self) -> &str {
+        "cv"
+    }
+
+    fn predict(&self, view: &WorldView<'_>, slots: &[usize], horizon: usize, dt: f64) -> Vec<Trajectory> {
+        slots
+            .iter()
+            .map(|&s| {
+                let v = &view.vehicles[s];
+                let course = v.state.heading + v.dims.bicycle.slip_angle(v.steer);
+                let (sn, cs) = course.sin_cos();
+                (1..=horizon)
+                    .map(|k| {
+                        let d = v.state.speed * dt * k as f64;
+                        [v.state.x + d * cs, v.state.y + d * sn, v.state.heading]
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+}
