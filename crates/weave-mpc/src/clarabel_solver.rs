@@ -1,21 +1,40 @@
 //! The Clarabel backend of [`QpSolver`].
+//!
+//! The solver object is kept between solves: when a new QP has the same sparsity pattern as the
+//! previous one (every MPC QP of a horizon does: structural zeros are kept), its data are written
+//! into the existing solver in place (`update_P/q/A/b`) instead of building a new one. In-place
+//! updates need presolve off and structural zeros kept, which these settings guarantee.
+//! Tolerances are Clarabel's defaults (gap and feasibility 1e-8).
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
 use crate::qp::{QpProblem, QpSolution, QpSolver, QpStatus};
 
-/// Clarabel with its default tolerances (feasibility and gap 1e-8), quiet.
+struct Cached {
+    solver: DefaultSolver<f64>,
+    p_pattern: (Vec<usize>, Vec<usize>),
+    a_pattern: (Vec<usize>, Vec<usize>),
+    m_eq: usize,
+}
+
+/// Clarabel, quiet, presolve off so that data can be updated in place.
 pub struct ClarabelSolver {
     settings: DefaultSettings<f64>,
+    cached: Option<Cached>,
+    /// Solves that reused the solver object.
+    pub in_place_updates: u64,
 }
 
 impl Default for ClarabelSolver {
     fn default() -> Self {
-        let settings = DefaultSettingsBuilder::default().verbose(false).build().expect("valid settings");
-        Self { settings }
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .build()
+            .expect("valid settings");
+        Self { settings, cached: None, in_place_updates: 0 }
     }
 }
 
@@ -43,6 +62,33 @@ pub fn to_csc(m: usize, n: usize, entries: &[(usize, usize, f64)]) -> CscMatrix<
     CscMatrix::new(m, n, colptr, rowval, nzval)
 }
 
+fn status_of(s: SolverStatus) -> QpStatus {
+    match s {
+        SolverStatus::Solved => QpStatus::Solved,
+        SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpStatus::PrimalInfeasible,
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => QpStatus::DualInfeasible,
+        SolverStatus::MaxIterations => QpStatus::MaxIterations,
+        _ => QpStatus::Failed,
+    }
+}
+
+impl ClarabelSolver {
+    fn try_update(&mut self, p: &CscMatrix<f64>, a: &CscMatrix<f64>, qp: &QpProblem) -> bool {
+        let Some(c) = self.cached.as_mut() else { return false };
+        if c.m_eq != qp.m_eq
+            || c.p_pattern.0 != p.colptr
+            || c.p_pattern.1 != p.rowval
+            || c.a_pattern.0 != a.colptr
+            || c.a_pattern.1 != a.rowval
+        {
+            return false;
+        }
+        let s = &mut c.solver;
+        s.update_P(&p.nzval).is_ok() && s.update_q(&qp.q).is_ok() && s.update_A(&a.nzval).is_ok() && s.update_b(&qp.b).is_ok()
+    }
+}
+
 impl QpSolver for ClarabelSolver {
     fn name(&self) -> &str {
         "clarabel"
@@ -51,28 +97,34 @@ impl QpSolver for ClarabelSolver {
     fn solve(&mut self, qp: &QpProblem) -> QpSolution {
         let p = to_csc(qp.n, qp.n, &qp.p);
         let a = to_csc(qp.m(), qp.n, &qp.a);
-        let mut cones = Vec::new();
-        if qp.m_eq > 0 {
-            cones.push(SupportedConeT::ZeroConeT(qp.m_eq));
+        if self.try_update(&p, &a, qp) {
+            self.in_place_updates += 1;
+        } else {
+            let mut cones = Vec::new();
+            if qp.m_eq > 0 {
+                cones.push(SupportedConeT::ZeroConeT(qp.m_eq));
+            }
+            if qp.m() > qp.m_eq {
+                cones.push(SupportedConeT::NonnegativeConeT(qp.m() - qp.m_eq));
+            }
+            match DefaultSolver::new(&p, &qp.q, &a, &qp.b, &cones, self.settings.clone()) {
+                Ok(solver) => {
+                    self.cached = Some(Cached {
+                        solver,
+                        p_pattern: (p.colptr.clone(), p.rowval.clone()),
+                        a_pattern: (a.colptr.clone(), a.rowval.clone()),
+                        m_eq: qp.m_eq,
+                    })
+                }
+                Err(_) => {
+                    self.cached = None;
+                    return QpSolution { status: QpStatus::Failed, x: vec![0.0; qp.n], objective: f64::NAN, iterations: 0 };
+                }
+            }
         }
-        if qp.m() > qp.m_eq {
-            cones.push(SupportedConeT::NonnegativeConeT(qp.m() - qp.m_eq));
-        }
-        let failed =
-            |it| QpSolution { status: QpStatus::Failed, x: vec![0.0; qp.n], objective: f64::NAN, iterations: it };
-        let Ok(mut solver) = DefaultSolver::new(&p, &qp.q, &a, &qp.b, &cones, self.settings.clone()) else {
-            return failed(0);
-        };
-        solver.solve();
-        let s = &solver.solution;
-        let status = match s.status {
-            SolverStatus::Solved => QpStatus::Solved,
-            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpStatus::PrimalInfeasible,
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => QpStatus::DualInfeasible,
-            SolverStatus::MaxIterations => QpStatus::MaxIterations,
-            _ => QpStatus::Failed,
-        };
-        QpSolution { status, x: s.x.clone(), objective: s.obj_val, iterations: s.iterations }
+        let c = self.cached.as_mut().expect("solver present");
+        c.solver.solve();
+        let s = &c.solver.solution;
+        QpSolution { status: status_of(s.status), x: s.x.clone(), objective: s.obj_val, iterations: s.iterations }
     }
 }

@@ -71,8 +71,12 @@ impl Default for MpcConfig {
 /// How a neighbour relates to the ego, which decides the time-gap part of the safe distance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
+    /// Ahead on a lane the plan uses: time gap on the ego's speed.
     Leader,
+    /// Behind on a lane the plan uses: time gap on the neighbour's speed.
     Follower,
+    /// On a lane the plan does not use: no time gap.
+    Side,
 }
 
 /// A neighbour's predicted trajectory: (p_x, p_y, psi) [m, m, rad] for steps 1..=P, and speed [m/s].
@@ -195,23 +199,23 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
 
     // Equalities: dynamics, zeta, terminal lateral position.
     let mut rows = Rows { a: Vec::new(), b: Vec::new() };
+    // The structural pattern of A and B is fixed (entries that are zero at v_0 = 0 stay), so
+    // every QP of a horizon has the same sparsity and a solver can update its data in place.
+    const A_PATTERN: [(usize, usize); 6] = [(0, 0), (0, 3), (1, 1), (1, 2), (2, 2), (3, 3)];
+    const B_PATTERN: [(usize, usize); 4] = [(0, 0), (1, 1), (2, 1), (3, 0)];
     for t in 1..=h {
         for i in 0..4 {
             let mut e = vec![(lay.x(t, i), 1.0)];
             let mut rhs = 0.0;
-            for k in 0..4 {
-                if model.a[i][k] != 0.0 {
-                    if t == 1 {
-                        rhs += model.a[i][k] * p.x0[k];
-                    } else {
-                        e.push((lay.x(t - 1, k), -model.a[i][k]));
-                    }
+            for &(r, k) in A_PATTERN.iter().filter(|(r, _)| *r == i) {
+                if t == 1 {
+                    rhs += model.a[r][k] * p.x0[k];
+                } else {
+                    e.push((lay.x(t - 1, k), -model.a[r][k]));
                 }
             }
-            for k in 0..2 {
-                if model.b[i][k] != 0.0 {
-                    e.push((lay.u(t - 1, k), -model.b[i][k]));
-                }
+            for &(r, k) in B_PATTERN.iter().filter(|(r, _)| *r == i) {
+                e.push((lay.u(t - 1, k), -model.b[r][k]));
             }
             rows.push(&e, rhs);
         }
@@ -251,7 +255,13 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
         let r = p.reference[t - 1];
         for (j, nb) in p.neighbours.iter().enumerate() {
             let [qx, qy, qpsi] = nb.traj[t - 1];
-            let d = d0 + p.config.time_gap * if nb.role == Role::Leader { r[3] } else { nb.speed };
+            let d = d0
+                + p.config.time_gap
+                    * match nb.role {
+                        Role::Leader => r[3],
+                        Role::Follower => nb.speed,
+                        Role::Side => 0.0,
+                    };
             let nb_off = [nb.lf, 0.0, -nb.lr];
             for (l, &cl) in offsets.iter().enumerate() {
                 let (px, py) = (r[0] + cl * r[2].cos(), r[1] + cl * r[2].sin());
@@ -261,7 +271,7 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
                     let norm = (dx * dx + dy * dy).sqrt();
                     let (nx, ny) = if norm > 1e-9 {
                         (dx / norm, dy / norm)
-                    } else if nb.role == Role::Leader {
+                    } else if nb.role != Role::Follower {
                         (-1.0, 0.0)
                     } else {
                         (1.0, 0.0)

@@ -102,3 +102,21 @@ fn contradictory_bounds_are_reported_infeasible() {
     let s = ClarabelSolver::default().solve(&qp);
     assert_eq!(s.status, QpStatus::PrimalInfeasible);
 }
+
+#[test]
+fn reused_solver_updates_in_place_and_matches_a_fresh_one() {
+    let mut reused = ClarabelSolver::default();
+    for (k, v) in [10.0, 15.0, 22.0, 0.0].into_iter().enumerate() {
+        // At standstill the linearised model cannot move sideways, so the last QP keeps the lane.
+        let mut p = lone([5.0 * k as f64, 1.875, 0.0, v], if v > 0.0 { 5.625 } else { 1.875 });
+        let traj = (1..=16).map(|t| [p.x0[0] + 30.0 + 15.0 * 0.2 * t as f64, 1.875, 0.0]).collect();
+        p.neighbours.push(Neighbour { traj, speed: 15.0, role: Role::Leader, lf: 1.4, lr: 1.4 });
+        let (qp, _) = build(&p);
+        let a = reused.solve(&qp);
+        let b = ClarabelSolver::default().solve(&qp);
+        assert!(a.status.is_usable() && b.status.is_usable());
+        assert!((a.objective - b.objective).abs() <= 1e-6 * (1.0 + b.objective.abs()), "{} vs {}", a.objective, b.objective);
+        assert!(qp.max_violation(&a.x) <= 1e-6);
+    }
+    assert_eq!(reused.in_place_updates, 3);
+}
