@@ -6,24 +6,28 @@
 //! | name | controller |
 //! |---|---|
 //! | `hdm` | [`Hdm`]: CAVs drive like human drivers (IDM + MOBIL) |
+//! | `mpc` | [`MpcController`]: every CAV runs the lower-level MPC with the conventional weights |
 //!
 //! It also holds the [`TrajectoryPredictor`] interface of the MPC with its burn-free
 //! constant-velocity implementation.
 
 pub mod hdm;
+pub mod mpc;
 pub mod predictor;
 
 pub use hdm::Hdm;
+pub use mpc::{MpcController, MpcSettings};
 pub use predictor::{ConstantVelocity, Trajectory, TrajectoryPredictor};
 pub use weave_sim::{Command, Controller, WorldView};
 
 /// Names accepted by [`build`].
-pub const CONTROLLERS: &[&str] = &["hdm"];
+pub const CONTROLLERS: &[&str] = &["hdm", "mpc"];
 
 /// Build the controller called `name`.
 pub fn build(name: &str) -> Result<Box<dyn Controller>, String> {
     match name {
         "hdm" => Ok(Box::new(Hdm)),
+        "mpc" => Ok(Box::new(MpcController::default())),
         other => Err(format!("unknown controller `{other}`; known: {}", CONTROLLERS.join(", "))),
     }
 }

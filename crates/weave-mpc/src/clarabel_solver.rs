@@ -7,7 +7,9 @@
 //! Tolerances are Clarabel's defaults (gap and feasibility 1e-8).
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 
 use crate::qp::{QpProblem, QpSolution, QpSolver, QpStatus};
 
@@ -85,7 +87,10 @@ impl ClarabelSolver {
             return false;
         }
         let s = &mut c.solver;
-        s.update_P(&p.nzval).is_ok() && s.update_q(&qp.q).is_ok() && s.update_A(&a.nzval).is_ok() && s.update_b(&qp.b).is_ok()
+        s.update_P(&p.nzval).is_ok()
+            && s.update_q(&qp.q).is_ok()
+            && s.update_A(&a.nzval).is_ok()
+            && s.update_b(&qp.b).is_ok()
     }
 }
 
@@ -118,7 +123,12 @@ impl QpSolver for ClarabelSolver {
                 }
                 Err(_) => {
                     self.cached = None;
-                    return QpSolution { status: QpStatus::Failed, x: vec![0.0; qp.n], objective: f64::NAN, iterations: 0 };
+                    return QpSolution {
+                        status: QpStatus::Failed,
+                        x: vec![0.0; qp.n],
+                        objective: f64::NAN,
+                        iterations: 0,
+                    };
                 }
             }
         }

@@ -56,7 +56,7 @@ pub struct MpcConfig {
     pub circle_radius: f64,
     /// Extra distance on top of 2 r [m] (0.5).
     pub margin: f64,
-    /// Time gap tau toward leaders and followers [s] (1.0).
+    /// Time gap tau toward leaders and followers [s] (0.8).
     pub time_gap: f64,
     /// Largest heading [rad] (0.3).
     pub max_heading: f64,
@@ -64,7 +64,7 @@ pub struct MpcConfig {
 
 impl Default for MpcConfig {
     fn default() -> Self {
-        Self { horizon: 16, dt: 0.2, chi: 0.9, circle_radius: 1.5, margin: 0.5, time_gap: 1.0, max_heading: 0.3 }
+        Self { horizon: 16, dt: 0.2, chi: 0.9, circle_radius: 1.5, margin: 0.5, time_gap: 0.8, max_heading: 0.3 }
     }
 }
 

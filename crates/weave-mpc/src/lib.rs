@@ -1,15 +1,25 @@
-//! # weave-mpc: the lower-level MPC of every CAV (work in progress)
+//! # weave-mpc: the lower-level MPC of every CAV
 //!
-//! Implements the lower level of Yan, Liang and Yang (arXiv 2403.16225, section IV-A). This crate
-//! currently holds the linearised, discretised bicycle model, the solver-independent QP data
-//! with the [`QpSolver`] trait, the Clarabel backend and the QP formulation of one lane decision
-//! ([`formulation`]). The controller that runs it for every CAV, with the two-QP lane decision,
-//! the predictor and the fallback, is not written yet.
+//! Implements the lower level of Yan, Liang and Yang (arXiv 2403.16225, section IV-A):
+//!
+//! | module | holds |
+//! |---|---|
+//! | [`model`] | the bicycle model linearised at the current speed, discretised exactly |
+//! | [`formulation`] | the QP of one lane decision: costs, dynamics, bounds, safety rows with slacks |
+//! | [`decision`] | the binary lane decision: one QP per candidate, the cheaper wins |
+//! | [`qp`] | solver-independent QP data, the [`QpSolver`] trait, solution statuses |
+//! | [`clarabel_solver`] | the Clarabel backend, with in-place data updates |
+//! | [`record`] | the on-disk format of recorded QP sets |
+//!
+//! The controller that runs it for every CAV of a step (neighbour selection, prediction, V2V
+//! plans, fallback, statistics) is `weave_control::mpc`.
 
 pub mod clarabel_solver;
+pub mod decision;
 pub mod formulation;
 pub mod model;
 pub mod qp;
+pub mod record;
 
 pub use clarabel_solver::ClarabelSolver;
 pub use qp::{QpProblem, QpSolution, QpSolver, QpStatus};

@@ -115,7 +115,12 @@ fn reused_solver_updates_in_place_and_matches_a_fresh_one() {
         let a = reused.solve(&qp);
         let b = ClarabelSolver::default().solve(&qp);
         assert!(a.status.is_usable() && b.status.is_usable());
-        assert!((a.objective - b.objective).abs() <= 1e-6 * (1.0 + b.objective.abs()), "{} vs {}", a.objective, b.objective);
+        assert!(
+            (a.objective - b.objective).abs() <= 1e-6 * (1.0 + b.objective.abs()),
+            "{} vs {}",
+            a.objective,
+            b.objective
+        );
         assert!(qp.max_violation(&a.x) <= 1e-6);
     }
     assert_eq!(reused.in_place_updates, 3);

@@ -1,0 +1,414 @@
+//! The `mpc` controller: every CAV runs the lower-level MPC of `weave_mpc` at every step.
+//!
+//! Per CAV and step:
+//!
+//! 1. **Lane logic.** o = lane of the centre of gravity, e = destination lane. A change in
+//!    progress (signalled target t != o) continues: only its QP is solved, until the centre of
+//!    gravity is in t (a change across the ramp border that has not crossed by the end of the
+//!    weaving zone is abandoned, as for HVs). Otherwise one QP (keep) on the destination lane, and
+//!    two (keep, change to the adjacent lane toward e where a change is allowed) elsewhere.
+//! 2. **Neighbours.** Leader and follower on lane o and on the adjacent lane toward e, within
+//!    `sensing_range_m`; always four slots (absent ones are placed far behind and never bind),
+//!    so that every QP has the same sparsity and the solver updates its data in place. Leaders
+//!    carry the time gap (the CAV never tailgates), and so does the target-lane follower of a
+//!    change (no cutting in); the own follower and the target-lane pair of a keep QP only need
+//!    the circle distance.
+//! 3. **Trajectories.** HVs from the [`TrajectoryPredictor`] (one batch per step); CAVs from
+//!    their plan of the previous step (V2V), shifted by one step; a CAV without a plan yet is
+//!    predicted like an HV. The ego's linearisation reference is its own shifted plan, or a
+//!    constant-speed one.
+//! 4. **Costs and decision.** The impact term alpha_acc max(0, B) with
+//!    B = (a_c - a~_c) + p [(a_n - a~_n) + (a_o - a~_o)] from the IDM accelerations of ego, new
+//!    and old follower (before and after the change), only for the change; the cheaper
+//!    candidate wins.
+//! 5. **Fallback.** When no QP is solved, the CAV keeps its lane (steering to the centre) and
+//!    follows its leader by IDM, braking as needed; the fallback is counted.
+//!
+//! The CAVs of a step are solved in parallel (rayon); each CAV owns its solver objects, so the
+//! result does not depend on the thread count.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use rayon::prelude::*;
+use weave_mpc::decision::{decide, LaneOption, Plan};
+use weave_mpc::formulation::{constant_speed_reference, LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
+use weave_mpc::{ClarabelSolver, QpSolver};
+use weave_sim::driver::{follow_accel, lane_change_accels};
+use weave_sim::lateral::steer_to;
+use weave_sim::{Command, Controller, Vehicle, VehicleKind, WorldView};
+
+use crate::predictor::{ConstantVelocity, Trajectory, TrajectoryPredictor};
+
+/// Settings of the MPC controller with their defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MpcSettings {
+    pub config: MpcConfig,
+    /// Weights used by every CAV (the upper level replaces them per cell).
+    pub weights: MpcWeights,
+    /// Neighbours farther than this (longitudinally) are ignored [m] (100).
+    pub sensing_range_m: f64,
+    /// Politeness p of the impact term [-] (0.2).
+    pub politeness: f64,
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        Self {
+            config: MpcConfig::default(),
+            weights: MpcWeights::CONVENTIONAL,
+            sensing_range_m: 100.0,
+            politeness: 0.2,
+        }
+    }
+}
+
+/// Per-CAV memory: its two solvers (keep, change) and its last plan.
+#[derive(Default)]
+struct CavMemory {
+    solvers: [ClarabelSolver; 2],
+    plan: Option<Vec<[f64; 4]>>,
+}
+
+/// One CAV's work for a step.
+struct Job {
+    slot: usize,
+    id: u32,
+    options: Vec<LaneOption>,
+    fallback: Command,
+}
+
+/// The MPC controller of all CAVs.
+pub struct MpcController {
+    settings: MpcSettings,
+    predictor: Box<dyn TrajectoryPredictor>,
+    memory: BTreeMap<u32, CavMemory>,
+    solves: u64,
+    failures: u64,
+    fallbacks: u64,
+    solve_us: Vec<f64>,
+    decision_us: Vec<f64>,
+    max_violation: f64,
+    record_stride: Option<u64>,
+    recorded: Vec<LaneProblem>,
+}
+
+impl Default for MpcController {
+    fn default() -> Self {
+        Self::new(MpcSettings::default(), Box::new(ConstantVelocity))
+    }
+}
+
+fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[((s.len() - 1) as f64 * q).round() as usize]
+}
+
+impl MpcController {
+    pub fn new(settings: MpcSettings, predictor: Box<dyn TrajectoryPredictor>) -> Self {
+        Self {
+            settings,
+            predictor,
+            memory: BTreeMap::new(),
+            solves: 0,
+            failures: 0,
+            fallbacks: 0,
+            solve_us: Vec::new(),
+            decision_us: Vec::new(),
+            max_violation: 0.0,
+            record_stride: None,
+            recorded: Vec::new(),
+        }
+    }
+
+    /// Record the lane problems of every `stride`-th step (for `weave bench mpc`).
+    pub fn record_every(&mut self, stride: u64) {
+        self.record_stride = Some(stride.max(1));
+    }
+
+    /// The recorded lane problems.
+    pub fn recorded(&self) -> &[LaneProblem] {
+        &self.recorded
+    }
+
+    /// QP solves, failed solves and fallbacks so far.
+    pub fn counts(&self) -> (u64, u64, u64) {
+        (self.solves, self.failures, self.fallbacks)
+    }
+
+    /// Wall times of the solves and of the decisions [us].
+    pub fn timings(&self) -> (&[f64], &[f64]) {
+        (&self.solve_us, &self.decision_us)
+    }
+
+    /// Largest constraint violation of any returned QP solution.
+    pub fn max_violation(&self) -> f64 {
+        self.max_violation
+    }
+
+    fn neighbour_slots(&self, view: &WorldView<'_>, slot: usize, lanes: &[u8]) -> Vec<(Option<usize>, bool)> {
+        let me = &view.vehicles[slot];
+        let near = |s: Option<usize>| {
+            s.filter(|&s| (view.vehicles[s].state.x - me.state.x).abs() <= self.settings.sensing_range_m)
+        };
+        let mut out = Vec::with_capacity(4);
+        for &l in lanes {
+            out.push((near(view.leader(slot, l)), true));
+            out.push((near(view.follower(slot, l)), false));
+        }
+        out
+    }
+
+    fn trajectory(&self, view: &WorldView<'_>, s: usize, hv: &BTreeMap<usize, Trajectory>) -> Trajectory {
+        let v = &view.vehicles[s];
+        if v.kind == VehicleKind::Cav {
+            if let Some(plan) = self.memory.get(&v.id).and_then(|m| m.plan.as_ref()) {
+                return shifted(plan, view.dt).iter().map(|x| [x[0], x[1], x[2]]).collect();
+            }
+        }
+        hv.get(&s)
+            .cloned()
+            .unwrap_or_else(|| ConstantVelocity.predict(view, &[s], self.settings.config.horizon, view.dt).remove(0))
+    }
+
+    fn job(&self, view: &WorldView<'_>, slot: usize, hv: &BTreeMap<usize, Trajectory>) -> Job {
+        let me = &view.vehicles[slot];
+        let road = view.road;
+        let cfg = self.settings.config;
+        let o = me.lane;
+        let e = road.destination_lane(o, me.destination);
+        let toward = |l: u8| {
+            if e > l {
+                Some(l + 1)
+            } else if e < l {
+                Some(l - 1)
+            } else {
+                None
+            }
+        };
+        let continuing = me.target_lane.filter(|&t| t != o && t.abs_diff(o) == 1);
+        let ramp_closed = |t: u8| road.auxiliary && o.min(t) == 0 && !road.in_weaving_zone(me.state.x);
+        let (keep, change) = match continuing {
+            Some(t) if ramp_closed(t) => (true, None),
+            Some(t) => (false, Some(t)),
+            None => (true, toward(o).filter(|&t| road.may_change(me.state.x, o, t))),
+        };
+        let side = change.or(toward(o)).filter(|&t| t < road.lanes);
+        let lanes: Vec<u8> = std::iter::once(o).chain(side).collect();
+        let slots = self.neighbour_slots(view, slot, &lanes);
+        let reference = self
+            .memory
+            .get(&me.id)
+            .and_then(|m| m.plan.as_ref())
+            .map(|p| shifted(p, view.dt))
+            .unwrap_or_else(|| constant_speed_reference(me.state_vec(), cfg.horizon, cfg.dt));
+        let neighbours = |changing: bool| -> Vec<Neighbour> {
+            let mut out: Vec<Neighbour> = slots
+                .iter()
+                .enumerate()
+                .map(|(k, &(s, is_leader))| match s {
+                    Some(s) => {
+                        let nv = &view.vehicles[s];
+                        let on_target = k >= 2;
+                        // Time gaps toward leaders, and toward the target-lane follower of a
+                        // change (no cutting in); the own follower keeps its own distance.
+                        let role = match (on_target, changing, is_leader) {
+                            (true, false, _) => Role::Side,
+                            (_, _, true) => Role::Leader,
+                            (true, true, false) => Role::Follower,
+                            (false, _, false) => Role::Side,
+                        };
+                        Neighbour {
+                            traj: self.trajectory(view, s, hv),
+                            speed: nv.state.speed,
+                            role,
+                            lf: nv.dims.bicycle.lf,
+                            lr: nv.dims.bicycle.lr,
+                        }
+                    }
+                    None => absent(me, cfg.horizon),
+                })
+                .collect();
+            out.resize_with(4, || absent(me, cfg.horizon));
+            out
+        };
+        let w = self.settings.weights;
+        let half = 0.5 * me.dims.width;
+        let y0 = me.state.y;
+        let problem = |target: u8, changing: bool| {
+            let (lo, hi) = (o.min(target), o.max(target));
+            let (y_lo, _) = road.lane_borders(lo);
+            let (_, y_hi) = road.lane_borders(hi);
+            LaneProblem {
+                x0: me.state_vec(),
+                lf: me.dims.bicycle.lf,
+                lr: me.dims.bicycle.lr,
+                y_terminal: road.lane_centre(target),
+                // The body stays within the lane borders; a vehicle already beyond them may not
+                // move farther out (widening by a margin would let it ratchet out step by step).
+                y_min: (y_lo + half).min(y0),
+                y_max: (y_hi - half).max(y0),
+                v_max: road.speed_limit.max(me.state.speed),
+                u_min: [-view.fleet.max_brake, -view.fleet.max_steer_rad],
+                u_max: [view.fleet.max_accel, view.fleet.max_steer_rad],
+                px_hat: me.state.x + road.speed_limit * cfg.dt * cfg.horizon as f64,
+                y_dest: road.lane_centre(e),
+                v_free: road.speed_limit,
+                reference: reference.clone(),
+                neighbours: neighbours(changing),
+                weights: w,
+                config: cfg,
+            }
+        };
+        let mut options = Vec::new();
+        if keep {
+            options.push(LaneOption { problem: problem(o, false), target_lane: None, impact_cost: 0.0 });
+        }
+        if let Some(t) = change {
+            let a = lane_change_accels(view, slot, &me.driver.idm, t);
+            let p = self.settings.politeness;
+            let b = (a.own_before - a.own_after)
+                + p * ((a.new_follower_before - a.new_follower_after) + (a.old_follower_before - a.old_follower_after));
+            options.push(LaneOption {
+                problem: problem(t, true),
+                target_lane: Some(t),
+                impact_cost: w.acc * b.max(0.0),
+            });
+        }
+        Job { slot, id: me.id, options, fallback: fallback(view, slot) }
+    }
+}
+
+/// A plan shifted by one step, its last state extended at constant speed.
+fn shifted(plan: &[[f64; 4]], dt: f64) -> Vec<[f64; 4]> {
+    let mut s: Vec<[f64; 4]> = plan[1..].to_vec();
+    let l = *plan.last().expect("plans are not empty");
+    s.push([l[0] + l[3] * dt, l[1], l[2], l[3]]);
+    s
+}
+
+/// A neighbour slot that never binds: far behind on the ego's lane.
+fn absent(me: &Vehicle, horizon: usize) -> Neighbour {
+    Neighbour {
+        traj: vec![[me.state.x - 1000.0, me.state.y, 0.0]; horizon],
+        speed: 0.0,
+        role: Role::Side,
+        lf: 1.4,
+        lr: 1.4,
+    }
+}
+
+/// Safe control when no QP is solved: keep the lane and follow the leader by IDM (which brakes
+/// toward a slower leader and lets a stopped vehicle start again).
+fn fallback(view: &WorldView<'_>, slot: usize) -> Command {
+    let me = &view.vehicles[slot];
+    let lead = view.leader(slot, me.lane).map(|l| view.gap(slot, l));
+    let accel = follow_accel(&me.driver.idm, me.state.speed, lead);
+    let steer = steer_to(
+        &view.drivers.lateral,
+        &me.dims.bicycle,
+        me.state.y,
+        me.state.heading,
+        me.state.speed,
+        view.road.lane_centre(me.lane),
+        view.fleet.max_steer_rad,
+    );
+    Command { accel, steer, target_lane: None }
+}
+
+trait StateVec {
+    fn state_vec(&self) -> [f64; 4];
+}
+impl StateVec for Vehicle {
+    fn state_vec(&self) -> [f64; 4] {
+        [self.state.x, self.state.y, self.state.heading, self.state.speed]
+    }
+}
+
+impl Controller for MpcController {
+    fn name(&self) -> &str {
+        "mpc"
+    }
+
+    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
+        let horizon = self.settings.config.horizon;
+        // One batched prediction for every HV that some CAV sees.
+        let mut hv_slots: Vec<usize> = Vec::new();
+        for &slot in cavs {
+            let me = &view.vehicles[slot];
+            for l in [me.lane.saturating_sub(1), me.lane, me.lane + 1] {
+                if l >= view.road.lanes {
+                    continue;
+                }
+                for s in [view.leader(slot, l), view.follower(slot, l)].into_iter().flatten() {
+                    if view.vehicles[s].kind != VehicleKind::Cav {
+                        hv_slots.push(s);
+                    }
+                }
+            }
+        }
+        hv_slots.sort_unstable();
+        hv_slots.dedup();
+        let preds = self.predictor.predict(view, &hv_slots, horizon, view.dt);
+        let hv: BTreeMap<usize, Trajectory> = hv_slots.into_iter().zip(preds).collect();
+
+        let jobs: Vec<Job> = cavs.iter().map(|&s| self.job(view, s, &hv)).collect();
+        if let Some(stride) = self.record_stride {
+            if view.step.is_multiple_of(stride) {
+                self.recorded.extend(jobs.iter().flat_map(|j| j.options.iter().map(|o| o.problem.clone())));
+            }
+        }
+        let mut mems: Vec<CavMemory> = jobs.iter().map(|j| self.memory.remove(&j.id).unwrap_or_default()).collect();
+        let results: Vec<(weave_mpc::decision::Decision, f64)> = jobs
+            .par_iter()
+            .zip(mems.par_iter_mut())
+            .map(|(job, mem)| {
+                let t = Instant::now();
+                let [s0, s1] = &mut mem.solvers;
+                let mut solvers: [&mut dyn QpSolver; 2] = [s0, s1];
+                let d = decide(&job.options, &mut solvers, |_| {});
+                (d, t.elapsed().as_secs_f64() * 1e6)
+            })
+            .collect();
+        for (k, ((job, mut mem), (d, us))) in jobs.into_iter().zip(mems).zip(results).enumerate() {
+            self.solves += u64::from(d.solves);
+            self.failures += u64::from(d.failures);
+            self.solve_us.extend(&d.solve_us);
+            self.decision_us.push(us);
+            debug_assert_eq!(cavs[k], job.slot);
+            out[k] = match d.plan {
+                Some(Plan { states, inputs, target_lane, violation, .. }) => {
+                    self.max_violation = self.max_violation.max(violation);
+                    mem.plan = Some(states);
+                    Command { accel: inputs[0][0], steer: inputs[0][1], target_lane }
+                }
+                None => {
+                    self.fallbacks += 1;
+                    mem.plan = None;
+                    job.fallback
+                }
+            };
+            self.memory.insert(job.id, mem);
+        }
+        // Forget CAVs that left the road.
+        let present: std::collections::BTreeSet<u32> = cavs.iter().map(|&s| view.vehicles[s].id).collect();
+        self.memory.retain(|id, _| present.contains(id));
+    }
+
+    fn stats(&self) -> Vec<(String, f64)> {
+        vec![
+            ("mpc_solves".into(), self.solves as f64),
+            ("mpc_failed_solves".into(), self.failures as f64),
+            ("mpc_fallbacks".into(), self.fallbacks as f64),
+            ("mpc_solve_us_median".into(), quantile(&self.solve_us, 0.5)),
+            ("mpc_solve_us_p99".into(), quantile(&self.solve_us, 0.99)),
+            ("mpc_decision_us_median".into(), quantile(&self.decision_us, 0.5)),
+            ("mpc_decision_us_p99".into(), quantile(&self.decision_us, 0.99)),
+            ("mpc_max_violation".into(), self.max_violation),
+        ]
+    }
+}

@@ -1,0 +1,186 @@
+//! Recorded QP sets: the [`LaneProblem`]s of a real run, so that every solver can be compared on
+//! the same problems (the QPs are rebuilt from them by the deterministic [`build`](crate::formulation::build)).
+//!
+//! File format (all numbers little-endian):
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `WEAVEQP1` |
+//! | 4 + k | u32 length k, then k bytes of UTF-8 header text (generating command, seed) |
+//! | repeated | u32 length L, then L bytes of one problem record |
+//!
+//! A problem record: f64 x0[4], lf, lr, y_terminal, y_min, y_max, v_max, u_min[2], u_max[2],
+//! px_hat, y_dest, v_free; weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
+//! dt, chi, circle_radius, margin, time_gap, max_heading; P reference states f64[4]; u32
+//! neighbour count, then per neighbour u8 role (0 leader, 1 follower, 2 side), f64 speed, lf, lr,
+//! and P f64[3] trajectory points.
+
+use std::io::{self, Read, Write};
+
+use crate::formulation::{LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
+
+const MAGIC: &[u8; 8] = b"WEAVEQP1";
+
+struct Enc(Vec<u8>);
+impl Enc {
+    fn f(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u(&mut self, v: u32) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+struct Dec<'a>(&'a [u8]);
+impl Dec<'_> {
+    fn take(&mut self, n: usize) -> io::Result<&[u8]> {
+        if self.0.len() < n {
+            return Err(io::Error::new(io::ErrorKind::InvalidData, "truncated QP record"));
+        }
+        let (a, b) = self.0.split_at(n);
+        self.0 = b;
+        Ok(a)
+    }
+    fn f(&mut self) -> io::Result<f64> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+    }
+    fn u(&mut self) -> io::Result<u32> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+    }
+    fn b(&mut self) -> io::Result<u8> {
+        Ok(self.take(1)?[0])
+    }
+}
+
+fn encode(p: &LaneProblem) -> Vec<u8> {
+    let mut e = Enc(Vec::with_capacity(3000));
+    for v in p.x0 {
+        e.f(v);
+    }
+    for v in [p.lf, p.lr, p.y_terminal, p.y_min, p.y_max, p.v_max, p.u_min[0], p.u_min[1], p.u_max[0], p.u_max[1]] {
+        e.f(v);
+    }
+    for v in [p.px_hat, p.y_dest, p.v_free] {
+        e.f(v);
+    }
+    let w = p.weights;
+    for v in [w.effort, w.exit_x, w.exit_y, w.vel, w.acc] {
+        e.f(v);
+    }
+    let c = p.config;
+    e.u(c.horizon as u32);
+    for v in [c.dt, c.chi, c.circle_radius, c.margin, c.time_gap, c.max_heading] {
+        e.f(v);
+    }
+    for r in &p.reference {
+        for v in r {
+            e.f(*v);
+        }
+    }
+    e.u(p.neighbours.len() as u32);
+    for n in &p.neighbours {
+        e.0.push(match n.role {
+            Role::Leader => 0,
+            Role::Follower => 1,
+            Role::Side => 2,
+        });
+        for v in [n.speed, n.lf, n.lr] {
+            e.f(v);
+        }
+        for q in &n.traj {
+            for v in q {
+                e.f(*v);
+            }
+        }
+    }
+    e.0
+}
+
+fn decode(bytes: &[u8]) -> io::Result<LaneProblem> {
+    let mut d = Dec(bytes);
+    let x0 = [d.f()?, d.f()?, d.f()?, d.f()?];
+    let (lf, lr, y_terminal, y_min, y_max, v_max) = (d.f()?, d.f()?, d.f()?, d.f()?, d.f()?, d.f()?);
+    let u_min = [d.f()?, d.f()?];
+    let u_max = [d.f()?, d.f()?];
+    let (px_hat, y_dest, v_free) = (d.f()?, d.f()?, d.f()?);
+    let weights = MpcWeights { effort: d.f()?, exit_x: d.f()?, exit_y: d.f()?, vel: d.f()?, acc: d.f()? };
+    let horizon = d.u()? as usize;
+    let config = MpcConfig {
+        horizon,
+        dt: d.f()?,
+        chi: d.f()?,
+        circle_radius: d.f()?,
+        margin: d.f()?,
+        time_gap: d.f()?,
+        max_heading: d.f()?,
+    };
+    let mut reference = Vec::with_capacity(horizon);
+    for _ in 0..horizon {
+        reference.push([d.f()?, d.f()?, d.f()?, d.f()?]);
+    }
+    let count = d.u()?;
+    let mut neighbours = Vec::new();
+    for _ in 0..count {
+        let role = match d.b()? {
+            0 => Role::Leader,
+            1 => Role::Follower,
+            2 => Role::Side,
+            r => return Err(io::Error::new(io::ErrorKind::InvalidData, format!("bad neighbour role {r}"))),
+        };
+        let (speed, nlf, nlr) = (d.f()?, d.f()?, d.f()?);
+        let mut traj = Vec::with_capacity(horizon);
+        for _ in 0..horizon {
+            traj.push([d.f()?, d.f()?, d.f()?]);
+        }
+        neighbours.push(Neighbour { traj, speed, role, lf: nlf, lr: nlr });
+    }
+    Ok(LaneProblem {
+        x0,
+        lf,
+        lr,
+        y_terminal,
+        y_min,
+        y_max,
+        v_max,
+        u_min,
+        u_max,
+        px_hat,
+        y_dest,
+        v_free,
+        reference,
+        neighbours,
+        weights,
+        config,
+    })
+}
+
+/// Write a QP set with a header text.
+pub fn write_set(w: &mut impl Write, header: &str, problems: &[LaneProblem]) -> io::Result<()> {
+    w.write_all(MAGIC)?;
+    w.write_all(&(header.len() as u32).to_le_bytes())?;
+    w.write_all(header.as_bytes())?;
+    for p in problems {
+        let b = encode(p);
+        w.write_all(&(b.len() as u32).to_le_bytes())?;
+        w.write_all(&b)?;
+    }
+    Ok(())
+}
+
+/// Read a QP set: (header text, problems).
+pub fn read_set(r: &mut impl Read) -> io::Result<(String, Vec<LaneProblem>)> {
+    let mut all = Vec::new();
+    r.read_to_end(&mut all)?;
+    let mut d = Dec(&all);
+    if d.take(8)? != MAGIC {
+        return Err(io::Error::new(io::ErrorKind::InvalidData, "not a weave QP set (bad magic)"));
+    }
+    let k = d.u()? as usize;
+    let header = String::from_utf8(d.take(k)?.to_vec()).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))?;
+    let mut problems = Vec::new();
+    while !d.0.is_empty() {
+        let l = d.u()? as usize;
+        problems.push(decode(d.take(l)?)?);
+    }
+    Ok((header, problems))
+}
