@@ -19,8 +19,8 @@
 //!    constant-speed one.
 //! 4. **Costs and decision.** The impact term alpha_acc max(0, B) with
 //!    B = (a_c - a~_c) + p [(a_n - a~_n) + (a_o - a~_o)] from the IDM accelerations of ego, new
-//!    and old follower (before and after the change), only for the change; the cheaper
-//!    candidate wins.
+//!    and old follower (before and after the change, each clamped to the fleet's acceleration
+//!    limits), only for the change; the cheaper candidate wins.
 //! 5. **Fallback.** When no QP is solved, the CAV keeps its lane (steering to the centre) and
 //!    follows its leader by IDM, braking as needed; the fallback is counted.
 //!
@@ -271,8 +271,13 @@ impl MpcController {
         if let Some(t) = change {
             let a = lane_change_accels(view, slot, &me.driver.idm, t);
             let p = self.settings.politeness;
-            let b = (a.own_before - a.own_after)
-                + p * ((a.new_follower_before - a.new_follower_after) + (a.old_follower_before - a.old_follower_after));
+            // IDM asks for unbounded braking behind an overlapping vehicle; the impact term
+            // counts physically possible accelerations only.
+            let f = view.fleet;
+            let c = |x: f64| x.clamp(-f.max_brake, f.max_accel);
+            let b = (c(a.own_before) - c(a.own_after))
+                + p * ((c(a.new_follower_before) - c(a.new_follower_after))
+                    + (c(a.old_follower_before) - c(a.old_follower_after)));
             options.push(LaneOption {
                 problem: problem(t, true),
                 target_lane: Some(t),

@@ -19,9 +19,10 @@
 //!
 //! where p_l(x) = (p_x + c_l, p_y + c_l psi) is the small-heading position of the ego circle at
 //! offset c_l in {l_f, 0, -l_r} and p^ its value on the reference. The safe distance is
-//! d = 2 r + margin, plus a time gap tau times the speed of the rear vehicle of the pair for a
-//! leader (the ego's reference speed) or a follower (the follower's speed), so that the ego never
-//! tailgates and never cuts in too close.
+//! d = 2 r + margin, plus a time gap times the speed of the rear vehicle of the pair: tau_l times
+//! the ego's reference speed for a leader, tau_f times the follower's speed for the target-lane
+//! follower of a change, so that the ego never tailgates and never cuts in too close. Side
+//! vehicles (on a lane the plan does not use) need only 2 r + margin.
 
 use crate::model::LinearBicycle;
 use crate::qp::QpProblem;
@@ -56,15 +57,29 @@ pub struct MpcConfig {
     pub circle_radius: f64,
     /// Extra distance on top of 2 r [m] (0.5).
     pub margin: f64,
-    /// Time gap tau toward leaders and followers [s] (0.8).
-    pub time_gap: f64,
+    /// Time gap tau_l toward leaders [s] (0.6): with the circle geometry a leader's bumper gap
+    /// must be at least 1.3 m + tau_l v, about 0.85 s of headway at 25 m/s, so a CAV never
+    /// tailgates.
+    pub time_gap_leader: f64,
+    /// Time gap tau_f toward the follower on the target lane of a change [s] (0.3): no cutting
+    /// in closer than 1.3 m + tau_f v_follower.
+    pub time_gap_follower: f64,
     /// Largest heading [rad] (0.3).
     pub max_heading: f64,
 }
 
 impl Default for MpcConfig {
     fn default() -> Self {
-        Self { horizon: 16, dt: 0.2, chi: 0.9, circle_radius: 1.5, margin: 0.5, time_gap: 0.8, max_heading: 0.3 }
+        Self {
+            horizon: 16,
+            dt: 0.2,
+            chi: 0.9,
+            circle_radius: 1.5,
+            margin: 0.5,
+            time_gap_leader: 0.6,
+            time_gap_follower: 0.3,
+            max_heading: 0.3,
+        }
     }
 }
 
@@ -256,12 +271,11 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
         for (j, nb) in p.neighbours.iter().enumerate() {
             let [qx, qy, qpsi] = nb.traj[t - 1];
             let d = d0
-                + p.config.time_gap
-                    * match nb.role {
-                        Role::Leader => r[3],
-                        Role::Follower => nb.speed,
-                        Role::Side => 0.0,
-                    };
+                + match nb.role {
+                    Role::Leader => p.config.time_gap_leader * r[3],
+                    Role::Follower => p.config.time_gap_follower * nb.speed,
+                    Role::Side => 0.0,
+                };
             let nb_off = [nb.lf, 0.0, -nb.lr];
             for (l, &cl) in offsets.iter().enumerate() {
                 let (px, py) = (r[0] + cl * r[2].cos(), r[1] + cl * r[2].sin());

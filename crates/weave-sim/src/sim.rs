@@ -378,7 +378,7 @@ impl Simulation {
         // slower than the leader, so that a queue at the origin does not enter at a crawl.
         let v_min = v_max.min(lead.state.speed);
         (0..=10)
-            .map(|k| v_max * f64::from(10 - k) / 10.0)
+            .map(|k| if k == 0 { v_max } else { v_max * f64::from(10 - k) / 10.0 })
             .filter(|&v| v >= v_min)
             .find(|&v| p.accel(v, gap, lead.state.speed) >= -p.comfort_decel)
     }

@@ -183,3 +183,23 @@ fn hdm_cavs_reproduce_the_hv_only_run() {
     };
     assert_eq!(run(0.0), run(0.7));
 }
+
+#[test]
+fn insertion_behind_a_leader_faster_than_the_limit_is_not_blocked() {
+    // Regression: the candidate insertion speed v_max * 10 / 10 could round below v_max, so a
+    // leader at or above the speed limit blocked its lane's entry for good.
+    let mut s = common::peak(1.0);
+    s.warmup_s = 0.0;
+    // Short enough that the fast leaders are still on the road at the end.
+    s.duration_s = 20.0;
+    s.demand.as_mut().unwrap().total_veh_h = vec![3000.0];
+    s.vehicles = vec![common::vehicle(1, -250.0, 30.0, "mainline"), common::vehicle(2, -250.0, 30.0, "mainline")];
+    // 94 km/h is a speed whose float value v satisfies v * 10 / 10 < v.
+    s.drivers.desired_speed_kmh = weave_sim::spec::Dist::Fixed { value: 94.0 };
+    s.road.speed_limit_kmh = 120.0;
+    let mut sim = Simulation::new(s, 12);
+    sim.run(&mut Hdm, |_| {});
+    assert!(sim.vehicles().iter().any(|v| v.id < 2), "a fast leader left the road");
+    assert!(sim.counters().arrived > 8);
+    assert!(sim.queued() <= 1, "{} vehicles still queued", sim.queued());
+}
