@@ -1,5 +1,6 @@
 //! The `weave` command-line tool.
 
+mod bench_mpc;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -31,6 +32,8 @@ enum Cmd {
 enum BenchCmd {
     /// Vehicle-updates per second and real-time factor of the default hour, HVs only, one core.
     Sim(simulate::BenchSimArgs),
+    /// Record the MPC QPs of a short run, save the set, and time the solver per QP and decision.
+    Mpc(bench_mpc::BenchMpcArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -49,5 +52,6 @@ fn main() -> anyhow::Result<()> {
             Ok(())
         }
         Cmd::Bench { what: BenchCmd::Sim(a) } => simulate::bench_sim(a),
+        Cmd::Bench { what: BenchCmd::Mpc(a) } => bench_mpc::bench_mpc(a),
     }
 }

@@ -87,3 +87,32 @@ fn validate_names_the_offending_field() {
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("unknown controller"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn mpc_controller_and_bench_mpc_report_their_numbers() {
+    let dir = std::env::temp_dir().join(format!("weave-mpc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sc = dir.join("short.toml");
+    std::fs::write(&sc, weave_sim::spec::BASEL_TOML.replace("warmup_s = 600.0", "warmup_s = 8.0")).unwrap();
+    let st = weave()
+        .args(["simulate", "--controller", "mpc", "--penetration", "0.5", "--duration", "4", "--quiet", "--scenario"])
+        .arg(&sc)
+        .arg("--out")
+        .arg(dir.join("run"))
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("run/metrics.json")).unwrap()).unwrap();
+    for k in ["mpc_solves", "mpc_fallbacks", "mpc_solve_us_median", "mpc_solve_us_p99"] {
+        assert!(m.get(k).is_some(), "metrics.json lacks {k}");
+    }
+    assert!(m["mpc_solves"].as_f64().unwrap() > 0.0);
+    let set = dir.join("qps.bin");
+    let o = weave().args(["bench", "mpc", "--duration", "1", "--warmup", "6", "--out"]).arg(&set).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("per QP") && text.contains("per CAV decision") && text.contains("wall end to end"), "{text}");
+    let (_, problems) = weave_mpc::record::read_set(&mut std::fs::File::open(&set).unwrap()).unwrap();
+    assert!(!problems.is_empty());
+    std::fs::remove_dir_all(&dir).ok();
+}
