@@ -92,6 +92,8 @@ fn cav_behind_a_hard_braking_leader_keeps_a_safe_gap() {
     let v = sim.vehicles();
     assert_eq!(sim.counters().collisions, 0);
     assert!(min_gap > 1.0, "min gap {min_gap}");
+    // Stopped, up to the slow creep of the soft safety terms (docs/mpc.md).
+    assert!(v[1].state.speed < 0.5, "still at {} m/s", v[1].state.speed);
 }
 
 fn short_peak(penetration: f64, seconds: f64) -> ScenarioSpec {
