@@ -9,7 +9,7 @@ use clap::Args;
 use weave_control::MpcController;
 use weave_mpc::formulation::build;
 use weave_mpc::record::{read_set, write_set};
-use weave_mpc::{ClarabelSolver, QpSolver};
+use weave_mpc::{ClarabelSolver, QpSolver, SolverKind, StructuredSolver};
 use weave_sim::Simulation;
 
 use crate::simulate::load_scenario;
@@ -39,6 +39,10 @@ pub struct BenchMpcArgs {
     /// Time an existing QP set instead of running the simulation.
     #[arg(long)]
     pub set: Option<PathBuf>,
+    /// Solver(s) to time on the set: structured, clarabel or both (side by side, with the ratio
+    /// and the agreement of the optima). The run itself uses structured unless clarabel is named.
+    #[arg(long, default_value = "both")]
+    pub qp_solver: String,
 }
 
 fn q(v: &mut [f64], p: f64) -> f64 {
@@ -58,24 +62,62 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
         read_set(&mut std::fs::File::open(&path).with_context(|| format!("opening {}", path.display()))?)
             .with_context(|| format!("reading {}", path.display()))?;
     println!("QP set {} ({header}): {} problems", path.display(), problems.len());
-    // Offline, one thread, a fresh solver per problem sequence of the set (in-place updates
-    // between consecutive problems, as in the loop).
-    let mut solver = ClarabelSolver::default();
-    let mut times = Vec::with_capacity(problems.len());
-    let mut failed = 0;
-    for p in &problems {
-        let (qp, _) = build(p);
-        let t = Instant::now();
-        let s = solver.solve(&qp);
-        times.push(t.elapsed().as_secs_f64() * 1e6);
-        failed += usize::from(!s.status.is_usable());
+    let which = a.qp_solver.as_str();
+    if !matches!(which, "structured" | "clarabel" | "both") {
+        anyhow::bail!("--qp-solver must be structured, clarabel or both, got {which}");
     }
-    println!(
-        "clarabel on the set, one thread: median {:.0} us, p99 {:.0} us per QP; {} not solved",
-        q(&mut times.clone(), 0.5),
-        q(&mut times, 0.99),
-        failed
-    );
+    // One thread, both solvers on the same problem one after the other, each keeping its object
+    // between problems (in-place updates, as in the loop).
+    let (mut cl, mut st, mut tight) =
+        (ClarabelSolver::default(), StructuredSolver::default(), ClarabelSolver::with_tolerance(1e-10));
+    let (mut tc, mut ts) = (Vec::new(), Vec::new());
+    let (mut worst_obj, mut worst_u, mut worst_u_tight, mut verdicts, mut solved) =
+        (0.0f64, 0.0f64, 0.0f64, 0usize, 0usize);
+    for p in &problems {
+        let (qp, lay) = build(p);
+        let mut ra = None;
+        if which != "structured" {
+            let t = Instant::now();
+            ra = Some(cl.solve(&qp));
+            tc.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+        let mut rb = None;
+        if which != "clarabel" {
+            let t = Instant::now();
+            rb = Some(st.solve(&qp));
+            ts.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+        if let (Some(ra), Some(rb)) = (ra, rb) {
+            if ra.status.is_usable() != rb.status.is_usable() {
+                verdicts += 1;
+                continue;
+            }
+            if !ra.status.is_usable() {
+                continue;
+            }
+            solved += 1;
+            worst_obj = worst_obj.max((ra.objective - rb.objective).abs() / (1.0 + ra.objective.abs()));
+            let du = |x: &[f64], y: &[f64]| (0..2).map(|k| (x[lay.u(0, k)] - y[lay.u(0, k)]).abs()).fold(0.0, f64::max);
+            worst_u = worst_u.max(du(&ra.x, &rb.x));
+            let rt = tight.solve(&qp);
+            if rt.status.is_usable() {
+                worst_u_tight = worst_u_tight.max(du(&rt.x, &rb.x));
+            }
+        }
+    }
+    let report = |name: &str, t: &mut Vec<f64>| {
+        let (m, p) = (q(&mut t.clone(), 0.5), q(t, 0.99));
+        println!("{name} on the set, one thread: median {m:.0} us, p99 {p:.0} us per QP");
+        m
+    };
+    let mc = if tc.is_empty() { f64::NAN } else { report("clarabel", &mut tc) };
+    let ms = if ts.is_empty() { f64::NAN } else { report("structured", &mut ts) };
+    if which == "both" {
+        println!("ratio clarabel / structured (median): {:.1}x", mc / ms);
+        println!(
+            "agreement on {solved} solved QPs: worst relative objective difference {worst_obj:.2e}; worst first-input difference {worst_u:.2e} vs clarabel (1e-8), {worst_u_tight:.2e} vs clarabel at 1e-10; {verdicts} different feasibility verdicts"
+        );
+    }
     Ok(())
 }
 
@@ -91,7 +133,11 @@ fn record(a: &BenchMpcArgs) -> Result<PathBuf> {
     spec.warmup_s = a.warmup;
     spec.validate()?;
     let mut sim = Simulation::new(spec, a.seed);
-    let mut mpc = MpcController::default();
+    let solver = if a.qp_solver == "clarabel" { SolverKind::Clarabel } else { SolverKind::Structured };
+    let mut mpc = MpcController::new(
+        weave_control::MpcSettings { solver, ..Default::default() },
+        Box::new(weave_control::ConstantVelocity),
+    );
     mpc.record_every(a.record_every);
     let t = Instant::now();
     sim.run(&mut mpc, |_| {});
@@ -100,7 +146,8 @@ fn record(a: &BenchMpcArgs) -> Result<PathBuf> {
     let (su, du) = mpc.timings();
     let (mut su, mut du) = (su.to_vec(), du.to_vec());
     println!(
-        "run: {} s + {} s warm-up at penetration {}, seed {}: {:.1} s wall end to end on {} threads; {} QPs, {} failed, {} fallbacks",
+        "run ({}): {} s + {} s warm-up at penetration {}, seed {}: {:.1} s wall end to end on {} threads; {} QPs, {} failed, {} fallbacks",
+        solver.name(),
         a.duration,
         a.warmup,
         a.penetration,

@@ -14,9 +14,12 @@ pub struct SimulateArgs {
     /// Scenario TOML file (default: the built-in Basel scenario).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Controller of the CAVs.
+    /// Controller of the CAVs (hdm, mpc).
     #[arg(long, default_value = "hdm")]
     pub controller: String,
+    /// QP solver of the MPC (structured, clarabel).
+    #[arg(long, default_value = "structured")]
+    pub qp_solver: weave_mpc::SolverKind,
     /// CAV penetration rate in [0, 1] (overrides the scenario).
     #[arg(long)]
     pub penetration: Option<f64>,
@@ -67,7 +70,7 @@ fn progress_bar(total: u64, quiet: bool) -> ProgressBar {
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
     let spec = load_scenario(a.scenario.as_ref(), a.penetration, a.duration)?;
-    let mut controller = weave_control::build(&a.controller).map_err(anyhow::Error::msg)?;
+    let mut controller = weave_control::build(&a.controller, a.qp_solver).map_err(anyhow::Error::msg)?;
     let mut sim = Simulation::new(spec, a.seed);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };

@@ -23,11 +23,14 @@ pub use weave_sim::{Command, Controller, WorldView};
 /// Names accepted by [`build`].
 pub const CONTROLLERS: &[&str] = &["hdm", "mpc"];
 
-/// Build the controller called `name`.
-pub fn build(name: &str) -> Result<Box<dyn Controller>, String> {
+/// Build the controller called `name` (the MPC with the given QP solver backend).
+pub fn build(name: &str, qp_solver: weave_mpc::SolverKind) -> Result<Box<dyn Controller>, String> {
     match name {
         "hdm" => Ok(Box::new(Hdm)),
-        "mpc" => Ok(Box::new(MpcController::default())),
+        "mpc" => {
+            let settings = MpcSettings { solver: qp_solver, ..Default::default() };
+            Ok(Box::new(MpcController::new(settings, Box::new(ConstantVelocity))))
+        }
         other => Err(format!("unknown controller `{other}`; known: {}", CONTROLLERS.join(", "))),
     }
 }

@@ -25,7 +25,8 @@
 //!    follows its leader by IDM, braking as needed; the fallback is counted.
 //!
 //! The CAVs of a step are solved in parallel (rayon); each CAV owns its solver objects, so the
-//! result does not depend on the thread count.
+//! result does not depend on the thread count. The QP backend is `MpcSettings::solver`
+//! (structured by default, Clarabel as the reference).
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -33,7 +34,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use weave_mpc::decision::{decide, LaneOption, Plan};
 use weave_mpc::formulation::{constant_speed_reference, LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
-use weave_mpc::{ClarabelSolver, QpSolver};
+use weave_mpc::{QpSolver, SolverKind};
 use weave_sim::driver::{follow_accel, lane_change_accels};
 use weave_sim::lateral::steer_to;
 use weave_sim::{Command, Controller, Vehicle, VehicleKind, WorldView};
@@ -50,6 +51,8 @@ pub struct MpcSettings {
     pub sensing_range_m: f64,
     /// Politeness p of the impact term [-] (0.2).
     pub politeness: f64,
+    /// QP solver backend (structured).
+    pub solver: SolverKind,
 }
 
 impl Default for MpcSettings {
@@ -59,15 +62,21 @@ impl Default for MpcSettings {
             weights: MpcWeights::CONVENTIONAL,
             sensing_range_m: 100.0,
             politeness: 0.2,
+            solver: SolverKind::Structured,
         }
     }
 }
 
 /// Per-CAV memory: its two solvers (keep, change) and its last plan.
-#[derive(Default)]
 struct CavMemory {
-    solvers: [ClarabelSolver; 2],
+    solvers: [Box<dyn QpSolver>; 2],
     plan: Option<Vec<[f64; 4]>>,
+}
+
+impl CavMemory {
+    fn new(kind: SolverKind) -> Self {
+        Self { solvers: [kind.make(), kind.make()], plan: None }
+    }
 }
 
 /// One CAV's work for a step.
@@ -367,14 +376,16 @@ impl Controller for MpcController {
                 self.recorded.extend(jobs.iter().flat_map(|j| j.options.iter().map(|o| o.problem.clone())));
             }
         }
-        let mut mems: Vec<CavMemory> = jobs.iter().map(|j| self.memory.remove(&j.id).unwrap_or_default()).collect();
+        let kind = self.settings.solver;
+        let mut mems: Vec<CavMemory> =
+            jobs.iter().map(|j| self.memory.remove(&j.id).unwrap_or_else(|| CavMemory::new(kind))).collect();
         let results: Vec<(weave_mpc::decision::Decision, f64)> = jobs
             .par_iter()
             .zip(mems.par_iter_mut())
             .map(|(job, mem)| {
                 let t = Instant::now();
                 let [s0, s1] = &mut mem.solvers;
-                let mut solvers: [&mut dyn QpSolver; 2] = [s0, s1];
+                let mut solvers: [&mut dyn QpSolver; 2] = [s0.as_mut(), s1.as_mut()];
                 let d = decide(&job.options, &mut solvers, |_| {});
                 (d, t.elapsed().as_secs_f64() * 1e6)
             })

@@ -30,10 +30,20 @@ pub struct ClarabelSolver {
 
 impl Default for ClarabelSolver {
     fn default() -> Self {
+        Self::with_tolerance(1e-8)
+    }
+}
+
+impl ClarabelSolver {
+    /// Clarabel with feasibility and gap tolerances `eps` (absolute and relative).
+    pub fn with_tolerance(eps: f64) -> Self {
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .presolve_enable(false)
             .input_sparse_dropzeros(false)
+            .tol_gap_abs(eps)
+            .tol_gap_rel(eps)
+            .tol_feas(eps)
             .build()
             .expect("valid settings");
         Self { settings, cached: None, in_place_updates: 0 }

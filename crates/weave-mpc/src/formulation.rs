@@ -302,7 +302,18 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
             }
         }
     }
-    (QpProblem { n, p: pm, q, a: rows.a, b: rows.b, m_eq }, lay)
+    (
+        QpProblem {
+            n,
+            p: pm,
+            q,
+            a: rows.a,
+            b: rows.b,
+            m_eq,
+            structure: Some(crate::qp::MpcStructure { horizon: h, neighbours: m }),
+        },
+        lay,
+    )
 }
 
 /// A constant-speed, lane-keeping reference from state x0 (when there is no previous plan).

@@ -9,6 +9,7 @@
 //! | [`decision`] | the binary lane decision: one QP per candidate, the cheaper wins |
 //! | [`qp`] | solver-independent QP data, the [`QpSolver`] trait, solution statuses |
 //! | [`clarabel_solver`] | the Clarabel backend, with in-place data updates |
+//! | [`structured`] | the structured interior-point solver (Riccati recursion, slacks eliminated per stage) |
 //! | [`record`] | the on-disk format of recorded QP sets |
 //!
 //! The controller that runs it for every CAV of a step (neighbour selection, prediction, V2V
@@ -20,6 +21,8 @@ pub mod formulation;
 pub mod model;
 pub mod qp;
 pub mod record;
+pub mod structured;
 
 pub use clarabel_solver::ClarabelSolver;
-pub use qp::{QpProblem, QpSolution, QpSolver, QpStatus};
+pub use qp::{QpProblem, QpSolution, QpSolver, QpStatus, SolverKind};
+pub use structured::StructuredSolver;

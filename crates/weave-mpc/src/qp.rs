@@ -17,6 +17,17 @@ pub struct QpProblem {
     pub b: Vec<f64>,
     /// Number of leading equality rows.
     pub m_eq: usize,
+    /// The MPC variable layout, when the QP comes from [`build`](crate::formulation::build):
+    /// structured solvers need it, general ones ignore it.
+    pub structure: Option<MpcStructure>,
+}
+
+/// Horizon and neighbour count of an MPC QP, which fix the variable layout of
+/// [`Layout`](crate::formulation::Layout).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MpcStructure {
+    pub horizon: usize,
+    pub neighbours: usize,
 }
 
 impl QpProblem {
@@ -80,4 +91,42 @@ pub struct QpSolution {
 pub trait QpSolver: Send {
     fn name(&self) -> &str;
     fn solve(&mut self, qp: &QpProblem) -> QpSolution;
+}
+
+/// The QP solver backends, by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SolverKind {
+    /// The structured interior-point solver (the default).
+    #[default]
+    Structured,
+    /// Clarabel, the reference.
+    Clarabel,
+}
+
+impl SolverKind {
+    /// A fresh solver of this kind.
+    pub fn make(self) -> Box<dyn QpSolver> {
+        match self {
+            SolverKind::Structured => Box::new(crate::structured::StructuredSolver::default()),
+            SolverKind::Clarabel => Box::new(crate::clarabel_solver::ClarabelSolver::default()),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Structured => "structured",
+            SolverKind::Clarabel => "clarabel",
+        }
+    }
+}
+
+impl std::str::FromStr for SolverKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "structured" => Ok(SolverKind::Structured),
+            "clarabel" => Ok(SolverKind::Clarabel),
+            other => Err(format!("unknown QP solver `{other}`; known: structured, clarabel")),
+        }
+    }
 }

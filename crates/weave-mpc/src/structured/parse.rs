@@ -1,0 +1,206 @@
+//! Reading an MPC QP (triplet form) into its stage structure.
+//!
+//! Stage t (1..=P) owns u_{t-1}, x_t, its slacks iota_t and zeta_t. The parser checks that every
+//! row and cost entry fits this structure and reads all numbers from the QP itself, so that the
+//! structured solver solves exactly the problem Clarabel solves.
+
+use crate::qp::QpProblem;
+
+/// An inequality row `coefficients . z <= rhs`, touching one stage only.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum RowKind {
+    /// On u_{t-1}.
+    U { t: usize, c: [f64; 2] },
+    /// On x_t.
+    X { t: usize, c: [f64; 4] },
+    /// On x_t and one slack k of stage t with coefficient a.
+    Safety { t: usize, c: [f64; 4], k: usize, a: f64 },
+    /// On one slack k of stage t.
+    Iota { t: usize, k: usize, a: f64 },
+}
+
+/// Stage data: diagonal costs, linear costs and dynamics x_t = A x_{t-1} + B u_{t-1} + c.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Stage {
+    pub r_diag: [f64; 2],
+    pub r_lin: [f64; 2],
+    pub q_diag: [f64; 4],
+    pub q_lin: [f64; 4],
+    pub a: [[f64; 4]; 4],
+    pub b: [[f64; 2]; 4],
+    pub c: [f64; 4],
+    /// P entry of zeta_t (cost 1/2 zeta_w zeta_t^2) and its linear cost.
+    pub zeta_w: f64,
+    pub zeta_lin: f64,
+    /// Linear and diagonal quadratic costs of the slacks.
+    pub iota_lin: Vec<f64>,
+    pub iota_diag: Vec<f64>,
+    /// Inequality rows of this stage (indices into `Parsed::rows`).
+    pub rows: Vec<usize>,
+}
+
+#[derive(Clone, Debug)]
+pub(super) struct Parsed {
+    pub h: usize,
+    /// Slacks per stage.
+    pub k: usize,
+    pub stages: Vec<Stage>,
+    pub rows: Vec<RowKind>,
+    pub rhs: Vec<f64>,
+    /// Terminal equality e' x_P = term_rhs (e = 0 when there is none).
+    pub term_e: [f64; 4],
+    pub term_rhs: f64,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Var {
+    U(usize, usize),
+    X(usize, usize),
+    Iota(usize, usize),
+    Zeta(usize),
+}
+
+/// Parse `qp`, or say why it does not have the MPC structure.
+pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
+    let st = qp.structure.ok_or("no MPC structure declared")?;
+    let (h, k) = (st.horizon, 9 * st.neighbours);
+    if qp.n != 7 * h + k * h {
+        return Err("variable count does not match the structure");
+    }
+    let var = |j: usize| -> Var {
+        if j < 2 * h {
+            Var::U(j / 2 + 1, j % 2)
+        } else if j < 6 * h {
+            Var::X((j - 2 * h) / 4 + 1, (j - 2 * h) % 4)
+        } else if j < 6 * h + k * h {
+            let o = j - 6 * h;
+            Var::Iota(o / k + 1, o % k)
+        } else {
+            Var::Zeta(j - 6 * h - k * h + 1)
+        }
+    };
+    let mut stages = vec![Stage { iota_lin: vec![0.0; k], iota_diag: vec![0.0; k], ..Default::default() }; h + 1];
+    for &(i, j, v) in &qp.p {
+        if i != j {
+            return Err("off-diagonal cost entry");
+        }
+        match var(i) {
+            Var::U(t, c) => stages[t].r_diag[c] += v,
+            Var::X(t, c) => stages[t].q_diag[c] += v,
+            Var::Iota(t, c) => stages[t].iota_diag[c] += v,
+            Var::Zeta(t) => stages[t].zeta_w += v,
+        }
+    }
+    for (j, &v) in qp.q.iter().enumerate() {
+        match var(j) {
+            Var::U(t, c) => stages[t].r_lin[c] += v,
+            Var::X(t, c) => stages[t].q_lin[c] += v,
+            Var::Iota(t, c) => stages[t].iota_lin[c] += v,
+            Var::Zeta(t) => stages[t].zeta_lin += v,
+        }
+    }
+    let m = qp.m();
+    // Rows in compressed form (counting sort by row): one allocation instead of one per row.
+    let mut start = vec![0usize; m + 1];
+    for &(i, _, _) in &qp.a {
+        start[i + 1] += 1;
+    }
+    for i in 0..m {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut flat = vec![(Var::Zeta(0), 0.0); qp.a.len()];
+    for &(i, j, v) in &qp.a {
+        flat[fill[i]] = (var(j), v);
+        fill[i] += 1;
+    }
+    let row = |r: usize| &flat[start[r]..start[r + 1]];
+    let mut term_e = [0.0; 4];
+    let mut term_rhs = 0.0;
+    let mut dyn_seen = vec![[false; 4]; h + 1];
+    for r in 0..qp.m_eq {
+        let entries = row(r);
+        let has_u = entries.iter().find_map(|(v, _)| if let Var::U(t, _) = v { Some(*t) } else { None });
+        let has_zeta = entries.iter().find_map(|(v, _)| if let Var::Zeta(t) = v { Some(*t) } else { None });
+        if let Some(t) = has_zeta {
+            let ok = entries.iter().all(|&(v, c)| match v {
+                Var::Zeta(s) => s == t && (c - 1.0).abs() < 1e-12,
+                Var::Iota(s, _) => s == t && (c + 1.0).abs() < 1e-12,
+                _ => false,
+            }) && entries.len() == k + 1
+                && qp.b[r] == 0.0;
+            if !ok {
+                return Err("unexpected slack-sum row");
+            }
+        } else if let Some(t) = has_u {
+            let own: Vec<(usize, f64)> = entries
+                .iter()
+                .filter_map(|&(v, c)| if let Var::X(s, i) = v { (s == t).then_some((i, c)) } else { None })
+                .collect();
+            let [(i, one)] = own[..] else { return Err("dynamics row without a single new state") };
+            if (one - 1.0).abs() > 1e-12 || dyn_seen[t][i] {
+                return Err("unexpected dynamics row");
+            }
+            dyn_seen[t][i] = true;
+            let s = &mut stages[t];
+            for &(v, c) in entries {
+                match v {
+                    Var::U(s2, l) if s2 == t => s.b[i][l] -= c,
+                    Var::X(s2, l) if s2 + 1 == t => s.a[i][l] -= c,
+                    Var::X(s2, _) if s2 == t => {}
+                    _ => return Err("dynamics row reaches another stage"),
+                }
+            }
+            s.c[i] = qp.b[r];
+        } else {
+            if entries.iter().any(|&(v, _)| !matches!(v, Var::X(t, _) if t == h)) || term_e != [0.0; 4] {
+                return Err("unexpected equality row");
+            }
+            for &(v, c) in entries {
+                if let Var::X(_, i) = v {
+                    term_e[i] += c;
+                }
+            }
+            term_rhs = qp.b[r];
+        }
+    }
+    if dyn_seen[1..].iter().any(|d| d.iter().any(|s| !s)) {
+        return Err("missing dynamics rows");
+    }
+    let mut rows = Vec::with_capacity(m - qp.m_eq);
+    let mut rhs = Vec::with_capacity(m - qp.m_eq);
+    for r in qp.m_eq..m {
+        let entries = row(r);
+        let t = match entries.first() {
+            Some((Var::U(t, _) | Var::X(t, _) | Var::Iota(t, _), _)) => *t,
+            _ => return Err("empty or slack-sum inequality row"),
+        };
+        let (mut cu, mut cx, mut iota) = ([0.0; 2], [0.0; 4], None);
+        let (mut nu, mut nx) = (0, 0);
+        for &(v, c) in entries {
+            match v {
+                Var::U(s, l) if s == t => {
+                    cu[l] += c;
+                    nu += 1;
+                }
+                Var::X(s, l) if s == t => {
+                    cx[l] += c;
+                    nx += 1;
+                }
+                Var::Iota(s, l) if s == t && iota.is_none() => iota = Some((l, c)),
+                _ => return Err("inequality row across stages or slacks"),
+            }
+        }
+        let kind = match (nu > 0, nx > 0, iota) {
+            (true, false, None) => RowKind::U { t, c: cu },
+            (false, true, None) => RowKind::X { t, c: cx },
+            (false, true, Some((l, a))) => RowKind::Safety { t, c: cx, k: l, a },
+            (false, false, Some((l, a))) => RowKind::Iota { t, k: l, a },
+            _ => return Err("unsupported inequality row"),
+        };
+        stages[t].rows.push(rows.len());
+        rows.push(kind);
+        rhs.push(qp.b[r]);
+    }
+    Ok(Parsed { h, k, stages, rows, rhs, term_e, term_rhs })
+}

@@ -1,0 +1,109 @@
+//! The structured solver against Clarabel on random problems of the MPC structure.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use weave_mpc::formulation::{build, constant_speed_reference, LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
+use weave_mpc::{ClarabelSolver, QpSolver, QpStatus, StructuredSolver};
+
+fn random_problem(rng: &mut ChaCha8Rng) -> LaneProblem {
+    let c = MpcConfig::default();
+    let v0 = rng.random_range(2.0..27.0);
+    let lane = rng.random_range(0..2) as f64;
+    let y0 = (lane + 0.5) * 3.75 + rng.random_range(-0.4..0.4);
+    let x0 = [rng.random_range(-100.0..400.0), y0, rng.random_range(-0.03..0.03), v0];
+    let change = rng.random_bool(0.5);
+    let target = if change { lane + 1.0 } else { lane };
+    let (lo, hi) = (lane.min(target), lane.max(target));
+    let weights = MpcWeights {
+        effort: 0.05 * 10f64.powf(rng.random_range(-1.0..1.0)),
+        exit_x: 0.25 * 10f64.powf(rng.random_range(-1.0..1.0)),
+        exit_y: 0.5 * 10f64.powf(rng.random_range(-1.0..1.0)),
+        vel: 0.5 * 10f64.powf(rng.random_range(-1.0..1.0)),
+        acc: 0.05,
+    };
+    let mut neighbours = Vec::new();
+    for j in 0..4 {
+        let dx = rng.random_range(8.0..60.0) * if j % 2 == 0 { 1.0 } else { -1.0 };
+        let ny = ((if j < 2 { lane } else { lane + 1.0 }) + 0.5) * 3.75;
+        let vn = rng.random_range(0.0..28.0);
+        let role = match (j % 2 == 0, j < 2 || change) {
+            (true, true) => Role::Leader,
+            (false, true) if j >= 2 => Role::Follower,
+            _ => Role::Side,
+        };
+        let traj = (1..=c.horizon).map(|t| [x0[0] + dx + vn * c.dt * t as f64, ny, 0.0]).collect();
+        neighbours.push(Neighbour { traj, speed: vn, role, lf: 1.4, lr: 1.4 });
+    }
+    LaneProblem {
+        x0,
+        lf: 1.4,
+        lr: 1.4,
+        y_terminal: (target + 0.5) * 3.75,
+        y_min: (lo * 3.75 + 1.0).min(y0),
+        y_max: ((hi + 1.0) * 3.75 - 1.0).max(y0),
+        v_max: 27.78f64.max(v0),
+        u_min: [-9.0, -0.5],
+        u_max: [3.0, 0.5],
+        px_hat: x0[0] + 27.78 * 3.2,
+        y_dest: (lane + 1.5) * 3.75,
+        v_free: 27.78,
+        reference: constant_speed_reference(x0, c.horizon, c.dt),
+        neighbours,
+        weights,
+        config: c,
+    }
+}
+
+#[test]
+fn random_feasible_problems_have_the_same_optimum_as_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let (mut st, mut cl) = (StructuredSolver::default(), ClarabelSolver::with_tolerance(1e-10));
+    let mut solved = 0;
+    for i in 0..60 {
+        let p = random_problem(&mut rng);
+        let (qp, lay) = build(&p);
+        let a = cl.solve(&qp);
+        let b = st.solve(&qp);
+        assert_eq!(a.status.is_usable(), b.status.is_usable(), "problem {i}: {:?} vs {:?}", a.status, b.status);
+        if !a.status.is_usable() {
+            continue;
+        }
+        solved += 1;
+        let rel = (a.objective - b.objective).abs() / (1.0 + a.objective.abs());
+        assert!(rel <= 1e-6, "problem {i}: objectives {} vs {}", a.objective, b.objective);
+        for k in 0..2 {
+            let d = (a.x[lay.u(0, k)] - b.x[lay.u(0, k)]).abs();
+            assert!(d <= 1e-4, "problem {i}: first input {k} differs by {d}");
+        }
+        assert!(qp.max_violation(&b.x) <= 1e-6, "problem {i}: violation {}", qp.max_violation(&b.x));
+    }
+    assert!(solved >= 50, "only {solved} of 60 random problems were feasible");
+}
+
+#[test]
+fn random_infeasible_problems_are_reported_infeasible() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut st = StructuredSolver::default();
+    for i in 0..20 {
+        let mut p = random_problem(&mut rng);
+        // The terminal lane centre outside the lateral bounds, or a lane change at standstill.
+        if i % 2 == 0 {
+            p.y_max = p.y_terminal - 0.5;
+            p.y_min = p.y_min.min(p.y_max - 1.0).min(p.x0[1]);
+            p.y_max = p.y_max.max(p.x0[1]);
+            if p.y_terminal <= p.y_max {
+                continue;
+            }
+        } else {
+            p.x0[3] = 0.0;
+            p.reference = constant_speed_reference(p.x0, 16, 0.2);
+            p.y_terminal = p.x0[1] + 3.75;
+            p.y_max = p.y_terminal + 1.0;
+        }
+        let (qp, _) = build(&p);
+        let a = ClarabelSolver::default().solve(&qp);
+        let b = st.solve(&qp);
+        assert!(!a.status.is_usable(), "problem {i}: clarabel solved it");
+        assert_eq!(b.status, QpStatus::PrimalInfeasible, "problem {i}");
+    }
+}
