@@ -34,11 +34,14 @@ pub struct StructuredSettings {
     pub eps: f64,
     /// Iteration limit per solve (60).
     pub max_iter: u32,
+    /// Safety rows that hold by more than this along the free response are left out first,
+    /// then checked [m] (30).
+    pub prune_margin: f64,
 }
 
 impl Default for StructuredSettings {
     fn default() -> Self {
-        Self { eps: 1e-10, max_iter: 60 }
+        Self { eps: 1e-10, max_iter: 60, prune_margin: 30.0 }
     }
 }
 
@@ -46,6 +49,8 @@ impl Default for StructuredSettings {
 #[derive(Clone, Debug, Default)]
 pub struct StructuredSolver {
     pub settings: StructuredSettings,
+    /// Solves repeated because a left-out safety row was violated.
+    pub resolves: u64,
 }
 
 struct Point {
@@ -135,7 +140,14 @@ fn add_ct(p: &Parsed, m: &[f64], gu: &mut [[f64; 2]], gx: &mut [[f64; 4]], gi: &
 fn reduced_norm(p: &Parsed, gu: &[[f64; 2]], gx: &[[f64; 4]], gi: &[f64], nu: f64) -> f64 {
     let h = p.h;
     let mut adj: [f64; 4] = std::array::from_fn(|i| gx[h][i] + nu * p.term_e[i]);
-    let mut worst = gi[p.k..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let mut worst = 0.0f64;
+    for t in 1..=h {
+        for l in 0..p.k {
+            if !p.stages[t].iota_fixed[l] {
+                worst = worst.max(gi[t * p.k + l].abs());
+            }
+        }
+    }
     for t in (1..=h).rev() {
         let s = &p.stages[t];
         for j in 0..2 {
@@ -205,7 +217,66 @@ impl QpSolver for StructuredSolver {
         "structured"
     }
     fn solve(&mut self, qp: &QpProblem) -> QpSolution {
-        let Ok(p) = parse::parse(qp) else { return Self::fail(qp, QpStatus::Failed, 0) };
+        let Ok(full) = parse::parse(qp) else { return Self::fail(qp, QpStatus::Failed, 0) };
+        // Leave out the safety rows that hold by more than `prune_margin` along the free response
+        // (inputs zero); after the solve every left-out row is checked (with its slack at zero)
+        // and the violated ones are added back for another solve, until none is violated. A
+        // left-out row that holds has an inactive, zero slack at the full problem's optimum too,
+        // so the optimum is the full problem's.
+        let free = forward(&full, &vec![[0.0; 2]; full.h + 1]);
+        let zero_iota = vec![0.0; (full.h + 1) * full.k];
+        let zero_u = vec![[0.0; 2]; full.h + 1];
+        let mut keep: Vec<bool> = (0..full.rows.len())
+            .map(|r| match full.rows[r] {
+                RowKind::Safety { .. } => {
+                    full.rhs[r] - row_value(&full, r, &zero_u, &free, &zero_iota) <= self.settings.prune_margin
+                }
+                _ => true,
+            })
+            .collect();
+        let mut iterations = 0;
+        loop {
+            let (sub, _) = full.subset(&keep);
+            let mut sol = self.solve_parsed(qp, &sub);
+            iterations += sol.iterations;
+            sol.iterations = iterations;
+            if !sol.status.is_usable() {
+                return sol;
+            }
+            let (u, x, iota) = unpack(&full, &sol.x);
+            let mut added = false;
+            for r in 0..full.rows.len() {
+                if !keep[r] && row_value(&full, r, &u, &x, &iota) > full.rhs[r] + 1e-9 * (1.0 + full.rhs[r].abs()) {
+                    keep[r] = true;
+                    added = true;
+                }
+            }
+            if !added {
+                return sol;
+            }
+            self.resolves += 1;
+        }
+    }
+}
+
+/// The stage vectors of a full solution vector.
+fn unpack(p: &Parsed, v: &[f64]) -> (Vec<[f64; 2]>, Vec<[f64; 4]>, Vec<f64>) {
+    let (h, k) = (p.h, p.k);
+    let mut u = vec![[0.0; 2]; h + 1];
+    let mut x = vec![[0.0; 4]; h + 1];
+    let mut iota = vec![0.0; (h + 1) * k];
+    for t in 1..=h {
+        u[t] = [v[2 * (t - 1)], v[2 * (t - 1) + 1]];
+        x[t] = std::array::from_fn(|i| v[2 * h + 4 * (t - 1) + i]);
+        for l in 0..k {
+            iota[t * k + l] = v[6 * h + (t - 1) * k + l];
+        }
+    }
+    (u, x, iota)
+}
+
+impl StructuredSolver {
+    fn solve_parsed(&mut self, qp: &QpProblem, p: &Parsed) -> QpSolution {
         let (h, k, m) = (p.h, p.k, p.rows.len());
         let eps = self.settings.eps;
         let u0 = vec![[0.0; 2]; h + 1];
@@ -265,14 +336,19 @@ impl QpSolver for StructuredSolver {
             let mu = gap / m as f64;
             let w: Vec<f64> = (0..m).map(|r| lam[r] / s[r]).collect();
             let Some(f) = Factor::new(&p, &w) else { return Self::fail(qp, QpStatus::Failed, it) };
-            let direction = |rc: &[f64]| {
+            let direction = |rc: &[f64], refine: bool| {
                 let mult: Vec<f64> = (0..m).map(|r| lam[r] + w[r] * ri[r] - rc[r] / s[r]).collect();
                 let (mut gu, mut gx, mut gi) = (fu.clone(), fx.clone(), fi.clone());
                 add_ct(&p, &mult, &mut gu, &mut gx, &mut gi);
                 let mut step = f.solve(&p, &gu, &gx, &gi, re)?;
                 let mut dcz: Vec<f64> = (0..m).map(|r| row_value(&p, r, &step.du, &step.dx, &step.di)).collect();
                 let mut dl: Vec<f64> = (0..m).map(|r| w[r] * (dcz[r] + ri[r]) - rc[r] / s[r]).collect();
-                // One step of iterative refinement: near the optimum the weights of active rows
+                if !refine {
+                    let ds: Vec<f64> = (0..m).map(|r| -ri[r] - dcz[r]).collect();
+                    return Some((step, ds, dl));
+                }
+                // One step of iterative refinement (for the step taken, not for the predictor that
+                // only sizes the centring): near the optimum the weights of active rows
                 // are huge and dl loses digits; solve again for the remaining stationarity error
                 // e = grad f + H dz + C'(lambda + dl) + nu grad h.
                 let zz = Point { u: step.du.clone(), x: step.dx.clone(), iota: step.di.clone() };
@@ -315,7 +391,7 @@ impl QpSolver for StructuredSolver {
                 Some((step, ds, dl))
             };
             let rc_aff: Vec<f64> = (0..m).map(|r| s[r] * lam[r]).collect();
-            let Some((_, ds_a, dl_a)) = direction(&rc_aff) else {
+            let Some((_, ds_a, dl_a)) = direction(&rc_aff, false) else {
                 return Self::fail(qp, QpStatus::PrimalInfeasible, it);
             };
             let a_aff = max_step(&s, &ds_a).min(max_step(&lam, &dl_a));
@@ -323,7 +399,9 @@ impl QpSolver for StructuredSolver {
                 (0..m).map(|r| (s[r] + a_aff * ds_a[r]) * (lam[r] + a_aff * dl_a[r])).sum::<f64>() / m as f64;
             let sigma = (mu_aff / mu).clamp(0.0, 1.0).powi(3);
             let rc: Vec<f64> = (0..m).map(|r| s[r] * lam[r] + ds_a[r] * dl_a[r] - sigma * mu).collect();
-            let Some((step, ds, dl)) = direction(&rc) else { return Self::fail(qp, QpStatus::PrimalInfeasible, it) };
+            let Some((step, ds, dl)) = direction(&rc, true) else {
+                return Self::fail(qp, QpStatus::PrimalInfeasible, it);
+            };
             let alpha = (0.99 * max_step(&s, &ds).min(max_step(&lam, &dl))).min(1.0);
             for t in 1..=h {
                 for i in 0..2 {

@@ -141,6 +141,11 @@ impl Factor {
             let mut s1 = 0.0;
             let mut v = [0.0; 4];
             for l in 0..k {
+                if s.iota_fixed[l] {
+                    // Held at zero: no step (M^-1 restricted to the free slacks).
+                    f.dinv[base + l] = 0.0;
+                    continue;
+                }
                 let d = ws[l] * wa[l] * wa[l] + wb[l];
                 if d.is_nan() || d <= 0.0 {
                     return None;

@@ -35,6 +35,8 @@ pub(super) struct Stage {
     /// Linear and diagonal quadratic costs of the slacks.
     pub iota_lin: Vec<f64>,
     pub iota_diag: Vec<f64>,
+    /// Slacks held at zero because their safety row is left out (see [`Parsed::subset`]).
+    pub iota_fixed: Vec<bool>,
     /// Inequality rows of this stage (indices into `Parsed::rows`).
     pub rows: Vec<usize>,
 }
@@ -79,7 +81,11 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
             Var::Zeta(j - 6 * h - k * h + 1)
         }
     };
-    let mut stages = vec![Stage { iota_lin: vec![0.0; k], iota_diag: vec![0.0; k], ..Default::default() }; h + 1];
+    let mut stages =
+        vec![
+            Stage { iota_lin: vec![0.0; k], iota_diag: vec![0.0; k], iota_fixed: vec![false; k], ..Default::default() };
+            h + 1
+        ];
     for &(i, j, v) in &qp.p {
         if i != j {
             return Err("off-diagonal cost entry");
@@ -203,4 +209,44 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
         rhs.push(qp.b[r]);
     }
     Ok(Parsed { h, k, stages, rows, rhs, term_e, term_rhs })
+}
+
+impl Parsed {
+    /// The problem with only the inequality rows marked in `keep`. A safety row left out takes its
+    /// slack (held at zero) and the slack's sign row with it. Returns the problem and, for each
+    /// kept row, its index in `self.rows`.
+    pub(super) fn subset(&self, keep: &[bool]) -> (Parsed, Vec<usize>) {
+        let mut stages = self.stages.clone();
+        for (r, row) in self.rows.iter().enumerate() {
+            if let RowKind::Safety { t, k: l, .. } = *row {
+                stages[t].iota_fixed[l] = !keep[r];
+            }
+        }
+        let mut rows = Vec::new();
+        let mut rhs = Vec::new();
+        let mut index = Vec::new();
+        for s in stages.iter_mut() {
+            s.rows.clear();
+        }
+        for (r, row) in self.rows.iter().enumerate() {
+            let keep_row = match *row {
+                RowKind::Safety { .. } => keep[r],
+                RowKind::Iota { t, k: l, .. } => !stages[t].iota_fixed[l],
+                _ => true,
+            };
+            if keep_row {
+                let t = match *row {
+                    RowKind::U { t, .. }
+                    | RowKind::X { t, .. }
+                    | RowKind::Safety { t, .. }
+                    | RowKind::Iota { t, .. } => t,
+                };
+                stages[t].rows.push(rows.len());
+                rows.push(*row);
+                rhs.push(self.rhs[r]);
+                index.push(r);
+            }
+        }
+        (Parsed { h: self.h, k: self.k, stages, rows, rhs, term_e: self.term_e, term_rhs: self.term_rhs }, index)
+    }
 }
