@@ -280,23 +280,23 @@ impl StructuredSolver {
         let (h, k, m) = (p.h, p.k, p.rows.len());
         let eps = self.settings.eps;
         let u0 = vec![[0.0; 2]; h + 1];
-        let x0 = forward(&p, &u0);
+        let x0 = forward(p, &u0);
         let mut z = Point { x: x0.clone(), u: u0, iota: vec![0.0; (h + 1) * k] };
-        let zbar_rows: Vec<f64> = (0..m).map(|r| row_value(&p, r, &z.u, &z.x, &z.iota)).collect();
+        let zbar_rows: Vec<f64> = (0..m).map(|r| row_value(p, r, &z.u, &z.x, &z.iota)).collect();
         let e_red = p.term_rhs - (0..4).map(|i| p.term_e[i] * x0[h][i]).sum::<f64>();
         let mut s: Vec<f64> = (0..m).map(|r| (p.rhs[r] - zbar_rows[r]).max(1.0)).collect();
         let mut lam = vec![1.0; m];
         let mut nu = 0.0;
         let d_scale = 1.0 + p.rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         for it in 0..self.settings.max_iter {
-            let cz: Vec<f64> = (0..m).map(|r| row_value(&p, r, &z.u, &z.x, &z.iota)).collect();
+            let cz: Vec<f64> = (0..m).map(|r| row_value(p, r, &z.u, &z.x, &z.iota)).collect();
             let ri: Vec<f64> = (0..m).map(|r| cz[r] + s[r] - p.rhs[r]).collect();
             let re = (0..4).map(|i| p.term_e[i] * z.x[h][i]).sum::<f64>() - p.term_rhs;
-            let (fu, fx, fi) = gradient(&p, &z, None);
+            let (fu, fx, fi) = gradient(p, &z, None);
             let gscale = 1.0
                 + fu.iter().flatten().chain(fx.iter().flatten()).chain(fi.iter()).fold(0.0f64, |a, v| a.max(v.abs()));
             let (mut cu, mut cx, mut ci) = (vec![[0.0; 2]; h + 1], vec![[0.0; 4]; h + 1], vec![0.0; (h + 1) * k]);
-            add_ct(&p, &lam, &mut cu, &mut cx, &mut ci);
+            add_ct(p, &lam, &mut cu, &mut cx, &mut ci);
             let ct_scale =
                 cu.iter().flatten().chain(cx.iter().flatten()).chain(ci.iter()).fold(0.0f64, |a, v| a.max(v.abs()));
             let gscale = gscale.max(1.0 + ct_scale);
@@ -312,12 +312,12 @@ impl StructuredSolver {
             for (g, c) in gi.iter_mut().zip(&ci) {
                 *g += c;
             }
-            let dual = reduced_norm(&p, &gu, &gx, &gi, nu);
+            let dual = reduced_norm(p, &gu, &gx, &gi, nu);
             let primal = ri.iter().fold(re.abs(), |a, v| a.max(v.abs()));
             let gap: f64 = s.iter().zip(&lam).map(|(a, b)| a * b).sum();
-            let fval = objective(&p, &z);
+            let fval = objective(p, &z);
             if primal <= eps * d_scale && dual <= eps * gscale && gap <= eps * (1.0 + fval.abs()) {
-                let full = Self::full_vector(&p, &z, qp.n);
+                let full = Self::full_vector(p, &z, qp.n);
                 let objective = qp.objective(&full);
                 return QpSolution { status: QpStatus::Solved, x: full, objective, iterations: it };
             }
@@ -326,8 +326,8 @@ impl StructuredSolver {
             if rho > 1e6 {
                 let lh: Vec<f64> = lam.iter().map(|l| l / rho).collect();
                 let (mut cu, mut cx, mut ci) = (vec![[0.0; 2]; h + 1], vec![[0.0; 4]; h + 1], vec![0.0; (h + 1) * k]);
-                add_ct(&p, &lh, &mut cu, &mut cx, &mut ci);
-                let res = reduced_norm(&p, &cu, &cx, &ci, nu / rho);
+                add_ct(p, &lh, &mut cu, &mut cx, &mut ci);
+                let res = reduced_norm(p, &cu, &cx, &ci, nu / rho);
                 let cert: f64 = (0..m).map(|r| lh[r] * (p.rhs[r] - zbar_rows[r])).sum::<f64>() + nu / rho * e_red;
                 if res <= 1e-6 && cert < -1e-6 {
                     return Self::fail(qp, QpStatus::PrimalInfeasible, it);
@@ -335,13 +335,13 @@ impl StructuredSolver {
             }
             let mu = gap / m as f64;
             let w: Vec<f64> = (0..m).map(|r| lam[r] / s[r]).collect();
-            let Some(f) = Factor::new(&p, &w) else { return Self::fail(qp, QpStatus::Failed, it) };
+            let Some(f) = Factor::new(p, &w) else { return Self::fail(qp, QpStatus::Failed, it) };
             let direction = |rc: &[f64], refine: bool| {
                 let mult: Vec<f64> = (0..m).map(|r| lam[r] + w[r] * ri[r] - rc[r] / s[r]).collect();
                 let (mut gu, mut gx, mut gi) = (fu.clone(), fx.clone(), fi.clone());
-                add_ct(&p, &mult, &mut gu, &mut gx, &mut gi);
-                let mut step = f.solve(&p, &gu, &gx, &gi, re)?;
-                let mut dcz: Vec<f64> = (0..m).map(|r| row_value(&p, r, &step.du, &step.dx, &step.di)).collect();
+                add_ct(p, &mult, &mut gu, &mut gx, &mut gi);
+                let mut step = f.solve(p, &gu, &gx, &gi, re)?;
+                let mut dcz: Vec<f64> = (0..m).map(|r| row_value(p, r, &step.du, &step.dx, &step.di)).collect();
                 let mut dl: Vec<f64> = (0..m).map(|r| w[r] * (dcz[r] + ri[r]) - rc[r] / s[r]).collect();
                 if !refine {
                     let ds: Vec<f64> = (0..m).map(|r| -ri[r] - dcz[r]).collect();
@@ -352,9 +352,9 @@ impl StructuredSolver {
                 // are huge and dl loses digits; solve again for the remaining stationarity error
                 // e = grad f + H dz + C'(lambda + dl) + nu grad h.
                 let zz = Point { u: step.du.clone(), x: step.dx.clone(), iota: step.di.clone() };
-                let (mut eu, mut ex, mut ei) = gradient_hess(&p, &zz);
+                let (mut eu, mut ex, mut ei) = gradient_hess(p, &zz);
                 let lnew: Vec<f64> = (0..m).map(|r| lam[r] + dl[r]).collect();
-                add_ct(&p, &lnew, &mut eu, &mut ex, &mut ei);
+                add_ct(p, &lnew, &mut eu, &mut ex, &mut ei);
                 for t in 1..=h {
                     for i in 0..2 {
                         eu[t][i] += fu[t][i];
@@ -369,7 +369,7 @@ impl StructuredSolver {
                 for i in 0..4 {
                     ex[h][i] += step.nu * p.term_e[i];
                 }
-                let corr = f.solve(&p, &eu, &ex, &ei, 0.0)?;
+                let corr = f.solve(p, &eu, &ex, &ei, 0.0)?;
                 for t in 1..=h {
                     for i in 0..2 {
                         step.du[t][i] += corr.du[t][i];
@@ -383,7 +383,7 @@ impl StructuredSolver {
                 }
                 step.nu += corr.nu;
                 for r in 0..m {
-                    let dc = row_value(&p, r, &corr.du, &corr.dx, &corr.di);
+                    let dc = row_value(p, r, &corr.du, &corr.dx, &corr.di);
                     dcz[r] += dc;
                     dl[r] += w[r] * dc;
                 }
@@ -411,7 +411,7 @@ impl StructuredSolver {
                     z.iota[t * k + l] += alpha * step.di[t * k + l];
                 }
             }
-            z.x = forward(&p, &z.u);
+            z.x = forward(p, &z.u);
             for r in 0..m {
                 s[r] += alpha * ds[r];
                 lam[r] += alpha * dl[r];
