@@ -35,13 +35,13 @@ pub struct StructuredSettings {
     /// Iteration limit per solve (60).
     pub max_iter: u32,
     /// Safety rows that hold by more than this along the free response are left out first,
-    /// then checked [m] (30).
+    /// then checked [m] (10).
     pub prune_margin: f64,
 }
 
 impl Default for StructuredSettings {
     fn default() -> Self {
-        Self { eps: 1e-10, max_iter: 60, prune_margin: 30.0 }
+        Self { eps: 1e-10, max_iter: 60, prune_margin: 10.0 }
     }
 }
 
