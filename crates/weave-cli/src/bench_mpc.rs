@@ -71,6 +71,7 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
     let (mut cl, mut st, mut tight) =
         (ClarabelSolver::default(), StructuredSolver::default(), ClarabelSolver::with_tolerance(1e-10));
     let (mut tc, mut ts) = (Vec::new(), Vec::new());
+    let mut worst_u_cl = 0.0f64;
     let (mut worst_obj, mut worst_u, mut worst_u_tight, mut verdicts, mut solved) =
         (0.0f64, 0.0f64, 0.0f64, 0usize, 0usize);
     for p in &problems {
@@ -90,6 +91,10 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
         if let (Some(ra), Some(rb)) = (ra, rb) {
             if ra.status.is_usable() != rb.status.is_usable() {
                 verdicts += 1;
+                println!(
+                    "different verdicts: clarabel {:?}, structured {:?} ({} iterations)",
+                    ra.status, rb.status, rb.iterations
+                );
                 continue;
             }
             if !ra.status.is_usable() {
@@ -102,6 +107,7 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
             let rt = tight.solve(&qp);
             if rt.status.is_usable() {
                 worst_u_tight = worst_u_tight.max(du(&rt.x, &rb.x));
+                worst_u_cl = worst_u_cl.max(du(&rt.x, &ra.x));
             }
         }
     }
@@ -117,6 +123,7 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
         println!(
             "agreement on {solved} solved QPs: worst relative objective difference {worst_obj:.2e}; worst first-input difference {worst_u:.2e} vs clarabel (1e-8), {worst_u_tight:.2e} vs clarabel at 1e-10; {verdicts} different feasibility verdicts"
         );
+        println!("for scale: clarabel at 1e-8 vs clarabel at 1e-10, worst first-input difference {worst_u_cl:.2e}");
     }
     Ok(())
 }

@@ -14,7 +14,10 @@
 //! complementarity s' lambda <= eps (1 + |f|). Infeasibility: when the multipliers grow beyond
 //! 1e6, their normalised direction is tested as a Farkas certificate (C'lambda + nu grad h = 0 in
 //! the reduced space and d' lambda + r nu < 0); a terminal constraint that the inputs cannot move
-//! (standstill) with a nonzero residual is infeasible too. At most 60 iterations.
+//! (standstill) with a nonzero residual is infeasible too. At most 60 iterations. When round-off
+//! makes the residuals grow again (or at the limit), the best iterate is returned as
+//! `AlmostSolved` if its residuals are within 1e-6 (Clarabel's reduced accuracy), else `Failed`
+//! (or `MaxIterations`).
 
 // Index loops over small fixed-size blocks read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -26,6 +29,9 @@ use newton::Factor;
 use parse::{Parsed, RowKind};
 
 use crate::qp::{QpProblem, QpSolution, QpSolver, QpStatus};
+
+/// Tolerance of an `AlmostSolved` answer at the iteration limit (like Clarabel's reduced accuracy).
+const EPS_ALMOST: f64 = 1e-6;
 
 /// Settings of the structured solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -288,6 +294,7 @@ impl StructuredSolver {
         let mut lam = vec![1.0; m];
         let mut nu = 0.0;
         let d_scale = 1.0 + p.rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut best: Option<(f64, Vec<f64>)> = None;
         for it in 0..self.settings.max_iter {
             let cz: Vec<f64> = (0..m).map(|r| row_value(p, r, &z.u, &z.x, &z.iota)).collect();
             let ri: Vec<f64> = (0..m).map(|r| cz[r] + s[r] - p.rhs[r]).collect();
@@ -316,10 +323,27 @@ impl StructuredSolver {
             let primal = ri.iter().fold(re.abs(), |a, v| a.max(v.abs()));
             let gap: f64 = s.iter().zip(&lam).map(|(a, b)| a * b).sum();
             let fval = objective(p, &z);
-            if primal <= eps * d_scale && dual <= eps * gscale && gap <= eps * (1.0 + fval.abs()) {
+            let score = (primal / d_scale).max(dual / gscale).max(gap / (1.0 + fval.abs()));
+            if score <= eps {
                 let full = Self::full_vector(p, &z, qp.n);
                 let objective = qp.objective(&full);
                 return QpSolution { status: QpStatus::Solved, x: full, objective, iterations: it };
+            }
+            if best.as_ref().is_none_or(|b: &(f64, Vec<f64>)| score < b.0) {
+                best = Some((score, Self::full_vector(p, &z, qp.n)));
+            }
+            // Round-off can make the dual residual grow again once the gap is tiny; stop then,
+            // and answer with the best iterate when it is within the reduced tolerance.
+            let diverging = best.as_ref().is_some_and(|b| b.0 <= EPS_ALMOST && score > 1e3 * b.0);
+            if diverging || it + 1 == self.settings.max_iter {
+                if let Some((b, x)) = best.take().filter(|b| b.0 <= EPS_ALMOST) {
+                    let objective = qp.objective(&x);
+                    let status = if b <= eps { QpStatus::Solved } else { QpStatus::AlmostSolved };
+                    return QpSolution { status, x, objective, iterations: it };
+                }
+                if diverging {
+                    return Self::fail(qp, QpStatus::Failed, it);
+                }
             }
             // Farkas test on the normalised multipliers.
             let rho = lam.iter().fold(nu.abs(), |a, v| a.max(*v));
