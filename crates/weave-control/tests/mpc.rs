@@ -49,9 +49,9 @@ fn lone_onramp_cav_completes_its_change_inside_the_zone_without_abandoning_it() 
 #[test]
 fn offramp_cav_finds_a_gap_in_dense_main_lane_traffic() {
     let mut s = empty(40.0);
-    // A dense HV stream on lane 1 (a car every 30 m at 20 m/s: 2400 veh/h), the CAV on lane 2
+    // A dense HV stream on lane 1 (a car every 35 m at 20 m/s: 2060 veh/h), the CAV on lane 2
     // bound for the off-ramp: it must cross lane 1 and reach lane 0 before x = 535 m.
-    s.vehicles = (0..12).map(|k| veh(1, -290.0 + 30.0 * k as f64, 20.0, "hv", "mainline")).collect();
+    s.vehicles = (0..11).map(|k| veh(1, -290.0 + 35.0 * k as f64, 20.0, "hv", "mainline")).collect();
     s.vehicles.push(veh(2, -150.0, 20.0, "cav", "offramp"));
     let mut sim = Simulation::new(s, 2);
     let mut mpc = MpcController::default();

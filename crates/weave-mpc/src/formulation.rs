@@ -66,6 +66,8 @@ pub struct MpcConfig {
     pub time_gap_follower: f64,
     /// Largest heading [rad] (0.3).
     pub max_heading: f64,
+    /// Lane width, the scale of the lateral exit attraction [m] (3.75).
+    pub lane_width: f64,
 }
 
 impl Default for MpcConfig {
@@ -79,6 +81,7 @@ impl Default for MpcConfig {
             time_gap_leader: 0.6,
             time_gap_follower: 0.3,
             max_heading: 0.3,
+            lane_width: 3.75,
         }
     }
 }
@@ -184,12 +187,19 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     let h = p.config.horizon;
     let m = p.neighbours.len();
     let w = p.weights;
+    // Every attraction term is made dimensionless by its natural scale (speed by v_f, the
+    // longitudinal target distance by v_f P dt, the lateral one by a lane width, the inputs by
+    // their limits), while the slacks stay in metres: so the weights are relative to the safety
+    // term as the paper intends, and a safety violation of a metre outweighs any attraction.
+    let horizon_len = p.v_free * p.config.dt * h as f64;
+    let ex = w.exit_x / (horizon_len * horizon_len).max(1e-9);
+    let ey = w.exit_y / (p.config.lane_width * p.config.lane_width);
+    let ev = w.vel / (p.v_free * p.v_free).max(1e-9);
+    let eu = [w.effort / (p.u_max[0] * p.u_max[0]), w.effort / (p.u_max[1] * p.u_max[1])];
     let lay = Layout {
         horizon: h,
         neighbours: m,
-        constant: w.exit_x * p.px_hat * p.px_hat
-            + w.exit_y * p.y_dest * p.y_dest
-            + w.vel * h as f64 * p.v_free * p.v_free,
+        constant: ex * p.px_hat * p.px_hat + ey * p.y_dest * p.y_dest + ev * h as f64 * p.v_free * p.v_free,
     };
     let n = lay.n();
     let model = LinearBicycle::new(p.x0[3], p.lf, p.lr, p.config.dt);
@@ -199,18 +209,18 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     let mut q = vec![0.0; n];
     for t in 0..h {
         for k in 0..2 {
-            pm.push((lay.u(t, k), lay.u(t, k), 2.0 * w.effort));
+            pm.push((lay.u(t, k), lay.u(t, k), 2.0 * eu[k]));
         }
     }
     for t in 1..=h {
-        pm.push((lay.x(t, 3), lay.x(t, 3), 2.0 * w.vel));
-        q[lay.x(t, 3)] -= 2.0 * w.vel * p.v_free;
+        pm.push((lay.x(t, 3), lay.x(t, 3), 2.0 * ev));
+        q[lay.x(t, 3)] -= 2.0 * ev * p.v_free;
         pm.push((lay.zeta(t), lay.zeta(t), 2.0 * p.config.chi.powi(t as i32)));
     }
-    pm.push((lay.x(h, 0), lay.x(h, 0), 2.0 * w.exit_x));
-    q[lay.x(h, 0)] -= 2.0 * w.exit_x * p.px_hat;
-    pm.push((lay.x(h, 1), lay.x(h, 1), 2.0 * w.exit_y));
-    q[lay.x(h, 1)] -= 2.0 * w.exit_y * p.y_dest;
+    pm.push((lay.x(h, 0), lay.x(h, 0), 2.0 * ex));
+    q[lay.x(h, 0)] -= 2.0 * ex * p.px_hat;
+    pm.push((lay.x(h, 1), lay.x(h, 1), 2.0 * ey));
+    q[lay.x(h, 1)] -= 2.0 * ey * p.y_dest;
 
     // Equalities: dynamics, zeta, terminal lateral position.
     let mut rows = Rows { a: Vec::new(), b: Vec::new() };

@@ -11,7 +11,7 @@
 //!
 //! A problem record: f64 x0[4], lf, lr, y_terminal, y_min, y_max, v_max, u_min[2], u_max[2],
 //! px_hat, y_dest, v_free; weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
-//! dt, chi, circle_radius, margin, time_gap_leader, time_gap_follower, max_heading; P reference states f64[4]; u32
+//! dt, chi, circle_radius, margin, time_gap_leader, time_gap_follower, max_heading, lane_width; P reference states f64[4]; u32
 //! neighbour count, then per neighbour u8 role (0 leader, 1 follower, 2 side), f64 speed, lf, lr,
 //! and P f64[3] trajectory points.
 
@@ -69,7 +69,9 @@ fn encode(p: &LaneProblem) -> Vec<u8> {
     }
     let c = p.config;
     e.u(c.horizon as u32);
-    for v in [c.dt, c.chi, c.circle_radius, c.margin, c.time_gap_leader, c.time_gap_follower, c.max_heading] {
+    for v in
+        [c.dt, c.chi, c.circle_radius, c.margin, c.time_gap_leader, c.time_gap_follower, c.max_heading, c.lane_width]
+    {
         e.f(v);
     }
     for r in &p.reference {
@@ -114,6 +116,7 @@ fn decode(bytes: &[u8]) -> io::Result<LaneProblem> {
         time_gap_leader: d.f()?,
         time_gap_follower: d.f()?,
         max_heading: d.f()?,
+        lane_width: d.f()?,
     };
     let mut reference = Vec::with_capacity(horizon);
     for _ in 0..horizon {
