@@ -208,8 +208,8 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     let mut pm = Vec::new();
     let mut q = vec![0.0; n];
     for t in 0..h {
-        for k in 0..2 {
-            pm.push((lay.u(t, k), lay.u(t, k), 2.0 * eu[k]));
+        for (k, e) in eu.iter().enumerate() {
+            pm.push((lay.u(t, k), lay.u(t, k), 2.0 * e));
         }
     }
     for t in 1..=h {
