@@ -21,8 +21,9 @@
 //!    B = (a_c - a~_c) + p [(a_n - a~_n) + (a_o - a~_o)] from the IDM accelerations of ego, new
 //!    and old follower (before and after the change, each clamped to the fleet's acceleration
 //!    limits), only for the change; the cheaper candidate wins.
-//! 5. **Fallback.** When no QP is solved, the CAV keeps its lane (steering to the centre) and
-//!    follows its leader by IDM, braking as needed; the fallback is counted.
+//! 5. **Fallback.** When no QP is solved, the CAV follows by IDM the leaders of every lane it
+//!    occupies and steers to the centre of its lane (or of the lane it is already moving to);
+//!    no new change starts; the fallback is counted.
 //!
 //! The CAVs of a step are solved in parallel (rayon); each CAV owns its solver objects, so the
 //! result does not depend on the thread count. The QP backend is `MpcSettings::solver`
@@ -98,6 +99,8 @@ pub struct MpcController {
     solve_us: Vec<f64>,
     decision_us: Vec<f64>,
     max_violation: f64,
+    /// Failed solves by status.
+    failed_by_status: BTreeMap<String, u64>,
     record_stride: Option<u64>,
     recorded: Vec<LaneProblem>,
 }
@@ -129,6 +132,7 @@ impl MpcController {
             solve_us: Vec::new(),
             decision_us: Vec::new(),
             max_violation: 0.0,
+            failed_by_status: BTreeMap::new(),
             record_stride: None,
             recorded: Vec::new(),
         }
@@ -316,22 +320,26 @@ fn absent(me: &Vehicle, horizon: usize) -> Neighbour {
     }
 }
 
-/// Safe control when no QP is solved: keep the lane and follow the leader by IDM (which brakes
-/// toward a slower leader and lets a stopped vehicle start again).
+/// Safe control when no QP is solved: follow by IDM the nearest leader on every lane the CAV
+/// occupies (both lanes in the middle of a change), and steer to the centre of the lane it is
+/// moving to (the signalled lane, else its own): no new lane change starts.
 fn fallback(view: &WorldView<'_>, slot: usize) -> Command {
     let me = &view.vehicles[slot];
-    let lead = view.leader(slot, me.lane).map(|l| view.gap(slot, l));
-    let accel = follow_accel(&me.driver.idm, me.state.speed, lead);
+    let (lo, hi) = weave_sim::index::LaneIndex::occupied_lanes(view.road, me);
+    let accel = (lo..=hi)
+        .map(|l| follow_accel(&me.driver.idm, me.state.speed, view.leader(slot, l).map(|s| view.gap(slot, s))))
+        .fold(f64::INFINITY, f64::min);
+    let target = me.target_lane.filter(|&t| t != me.lane);
     let steer = steer_to(
         &view.drivers.lateral,
         &me.dims.bicycle,
         me.state.y,
         me.state.heading,
         me.state.speed,
-        view.road.lane_centre(me.lane),
+        view.road.lane_centre(target.unwrap_or(me.lane)),
         view.fleet.max_steer_rad,
     );
-    Command { accel, steer, target_lane: None }
+    Command { accel, steer, target_lane: target }
 }
 
 trait StateVec {
@@ -393,6 +401,9 @@ impl Controller for MpcController {
         for (k, ((job, mut mem), (d, us))) in jobs.into_iter().zip(mems).zip(results).enumerate() {
             self.solves += u64::from(d.solves);
             self.failures += u64::from(d.failures);
+            for st in &d.failed_statuses {
+                *self.failed_by_status.entry(format!("{st:?}")).or_default() += 1;
+            }
             self.solve_us.extend(&d.solve_us);
             self.decision_us.push(us);
             debug_assert_eq!(cavs[k], job.slot);
@@ -416,8 +427,8 @@ impl Controller for MpcController {
     }
 
     fn stats(&self) -> Vec<(String, f64)> {
-        vec![
-            ("mpc_solves".into(), self.solves as f64),
+        [
+            ("mpc_solves".to_string(), self.solves as f64),
             ("mpc_failed_solves".into(), self.failures as f64),
             ("mpc_fallbacks".into(), self.fallbacks as f64),
             ("mpc_solve_us_median".into(), quantile(&self.solve_us, 0.5)),
@@ -426,5 +437,8 @@ impl Controller for MpcController {
             ("mpc_decision_us_p99".into(), quantile(&self.decision_us, 0.99)),
             ("mpc_max_violation".into(), self.max_violation),
         ]
+        .into_iter()
+        .chain(self.failed_by_status.iter().map(|(k, v)| (format!("mpc_failed_{k}"), *v as f64)))
+        .collect()
     }
 }

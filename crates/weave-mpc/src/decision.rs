@@ -43,6 +43,8 @@ pub struct Decision {
     pub costs: Vec<Option<f64>>,
     pub solves: u32,
     pub failures: u32,
+    /// Statuses of the failed solves.
+    pub failed_statuses: Vec<crate::qp::QpStatus>,
     /// Wall time of each solve [us].
     pub solve_us: Vec<f64>,
 }
@@ -64,6 +66,7 @@ pub fn decide(
         d.solves += 1;
         if !sol.status.is_usable() {
             d.failures += 1;
+            d.failed_statuses.push(sol.status);
             d.costs.push(None);
             continue;
         }

@@ -27,6 +27,9 @@
 use crate::model::LinearBicycle;
 use crate::qp::QpProblem;
 
+/// Lowest speed at which the bicycle model is linearised [m/s].
+pub const MIN_LINEARISATION_SPEED: f64 = 2.0;
+
 /// Weights of the cost terms relative to safety (the upper level may set them per cell).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MpcWeights {
@@ -202,7 +205,9 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
         constant: ex * p.px_hat * p.px_hat + ey * p.y_dest * p.y_dest + ev * h as f64 * p.v_free * p.v_free,
     };
     let n = lay.n();
-    let model = LinearBicycle::new(p.x0[3], p.lf, p.lr, p.config.dt);
+    // At standstill the linearised model has no lateral authority at all (every lateral QP
+    // would be infeasible); linearise at no less than a walking pace.
+    let model = LinearBicycle::new(p.x0[3].max(MIN_LINEARISATION_SPEED), p.lf, p.lr, p.config.dt);
 
     // Objective.
     let mut pm = Vec::new();
