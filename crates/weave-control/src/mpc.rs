@@ -8,7 +8,10 @@
 //!    weaving zone is abandoned, as for HVs). Otherwise one QP (keep) on the destination lane, and
 //!    two (keep, change to the adjacent lane toward e where a change is allowed) elsewhere.
 //! 2. **Neighbours.** Leader and follower on lane o and on the adjacent lane toward e, within
-//!    `sensing_range_m`; always four slots (absent ones are placed far behind and never bind),
+//!    `sensing_range_m`, plus the nearest leader whose centre of gravity is on each of these
+//!    lanes when the nearest occupant ahead is another vehicle (one that overlaps the lane from
+//!    the next one, or signals a change into it, would otherwise hide the lane's real leader);
+//!    always six slots (absent ones are placed far behind and never bind),
 //!    so that every QP has the same sparsity and the solver updates its data in place. Leaders
 //!    carry the time gap (the CAV never tailgates), and so does the target-lane follower of a
 //!    change (no cutting in); the own follower and the target-lane pair of a keep QP only need
@@ -41,6 +44,11 @@ use weave_sim::lateral::steer_to;
 use weave_sim::{Command, Controller, Vehicle, VehicleKind, WorldView};
 
 use crate::predictor::{ConstantVelocity, Trajectory, TrajectoryPredictor};
+
+/// Neighbour slots of every QP: leader and follower on the own and the target lane, and the
+/// in-lane leader of each where the nearest occupant is another vehicle. Always this many, so
+/// that all QPs share one sparsity pattern.
+pub const NEIGHBOUR_SLOTS: usize = 6;
 
 /// Settings of the MPC controller with their defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -163,16 +171,39 @@ impl MpcController {
         self.max_violation
     }
 
-    fn neighbour_slots(&self, view: &WorldView<'_>, slot: usize, lanes: &[u8]) -> Vec<(Option<usize>, bool)> {
+    /// Neighbour slots (vehicle, is leader, is on the target lane): leader and follower on each
+    /// lane of `lanes` (own lane first), plus, where it is not the same vehicle, the nearest
+    /// leader whose centre of gravity is on that lane: the nearest occupant ahead may be a
+    /// vehicle of the next lane that merely overlaps or signals, which would hide the real
+    /// leader of the lane.
+    fn neighbour_slots(&self, view: &WorldView<'_>, slot: usize, lanes: &[u8]) -> Vec<(Option<usize>, bool, bool)> {
         let me = &view.vehicles[slot];
         let near = |s: Option<usize>| {
             s.filter(|&s| (view.vehicles[s].state.x - me.state.x).abs() <= self.settings.sensing_range_m)
         };
-        let mut out = Vec::with_capacity(4);
-        for &l in lanes {
-            out.push((near(view.leader(slot, l)), true));
-            out.push((near(view.follower(slot, l)), false));
+        let mut out = Vec::with_capacity(NEIGHBOUR_SLOTS);
+        let mut extra = Vec::new();
+        for (i, &l) in lanes.iter().enumerate() {
+            let on_target = i > 0;
+            let leader = near(view.leader(slot, l));
+            out.push((leader, true, on_target));
+            out.push((near(view.follower(slot, l)), false, on_target));
+            let in_lane = view
+                .index
+                .lane(l)
+                .iter()
+                .map(|&s| s as usize)
+                .filter(|&s| {
+                    let v = &view.vehicles[s];
+                    v.id != me.id && (v.state.x, v.id) > (me.state.x, me.id) && v.lane == l
+                })
+                .min_by(|&a, &b| view.vehicles[a].state.x.total_cmp(&view.vehicles[b].state.x));
+            let in_lane = near(in_lane);
+            if in_lane.is_some() && in_lane != leader {
+                extra.push((in_lane, true, on_target));
+            }
         }
+        out.extend(extra);
         out
     }
 
@@ -222,11 +253,9 @@ impl MpcController {
         let neighbours = |changing: bool| -> Vec<Neighbour> {
             let mut out: Vec<Neighbour> = slots
                 .iter()
-                .enumerate()
-                .map(|(k, &(s, is_leader))| match s {
+                .map(|&(s, is_leader, on_target)| match s {
                     Some(s) => {
                         let nv = &view.vehicles[s];
-                        let on_target = k >= 2;
                         // Time gaps toward leaders, and toward the target-lane follower of a
                         // change (no cutting in); the own follower keeps its own distance.
                         let role = match (on_target, changing, is_leader) {
@@ -246,7 +275,7 @@ impl MpcController {
                     None => absent(me, cfg.horizon),
                 })
                 .collect();
-            out.resize_with(4, || absent(me, cfg.horizon));
+            out.resize_with(NEIGHBOUR_SLOTS, || absent(me, cfg.horizon));
             out
         };
         let w = self.settings.weights;

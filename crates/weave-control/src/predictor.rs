@@ -18,7 +18,10 @@ pub trait TrajectoryPredictor: Send + Sync {
     fn predict(&self, view: &WorldView<'_>, slots: &[usize], horizon: usize, dt: f64) -> Vec<Trajectory>;
 }
 
-/// Constant velocity: every vehicle keeps its speed and course (heading plus slip angle).
+/// Constant velocity: every vehicle keeps its speed and course (heading plus slip angle), except
+/// that its lateral motion stops at the centre of the lane it is heading for (the signalled lane,
+/// else its own): drivers end a lane change in the new lane, and a vehicle drifting back to its
+/// lane centre does not cross it.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ConstantVelocity;
 
@@ -34,10 +37,19 @@ impl TrajectoryPredictor for ConstantVelocity {
                 let v = &view.vehicles[s];
                 let course = v.state.heading + v.dims.bicycle.slip_angle(v.steer);
                 let (sn, cs) = course.sin_cos();
+                let y_goal = view.road.lane_centre(v.target_lane.unwrap_or(v.lane));
                 (1..=horizon)
                     .map(|k| {
                         let d = v.state.speed * dt * k as f64;
-                        [v.state.x + d * cs, v.state.y + d * sn, v.state.heading]
+                        let y = v.state.y + d * sn;
+                        let y = if sn > 0.0 && v.state.y <= y_goal {
+                            y.min(y_goal)
+                        } else if sn < 0.0 && v.state.y >= y_goal {
+                            y.max(y_goal)
+                        } else {
+                            y
+                        };
+                        [v.state.x + d * cs, y, v.state.heading]
                     })
                     .collect()
             })

@@ -30,9 +30,17 @@ fn constant_velocity_matches_a_straight_cruise() {
     let mut vehicles = sim.vehicles().to_vec();
     vehicles[0].state.heading = 0.1;
     vehicles[0].steer = 0.0;
+    vehicles[0].target_lane = Some(2);
     let view = weave_sim::WorldView { vehicles: &vehicles, ..sim.view() };
-    let p = ConstantVelocity.predict(&view, &[0], 4, 0.2);
+    let p = ConstantVelocity.predict(&view, &[0], 16, 0.2);
     let v = vehicles[0].state.speed;
     assert!((p[0][3][0] - vehicles[0].state.x - 0.8 * v * 0.1f64.cos()).abs() < 1e-9);
     assert!((p[0][3][1] - vehicles[0].state.y - 0.8 * v * 0.1f64.sin()).abs() < 1e-9);
+    // ... and stops at the centre of the signalled lane (9.375 m).
+    assert!((p[0][15][1] - 9.375).abs() < 1e-12);
+    // Without a signal it stays at its own lane centre.
+    vehicles[0].target_lane = None;
+    let view = weave_sim::WorldView { vehicles: &vehicles, ..sim.view() };
+    let p = ConstantVelocity.predict(&view, &[0], 16, 0.2);
+    assert!((p[0][15][1] - vehicles[0].state.y).abs() < 1e-12);
 }

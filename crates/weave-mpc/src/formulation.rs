@@ -18,7 +18,9 @@
 //! n' (p_l(x_t) - q_jw,t) + iota >= d,   n = (p^_l,t - q_jw,t) / |p^_l,t - q_jw,t|, iota >= 0,
 //!
 //! where p_l(x) = (p_x + c_l, p_y + c_l psi) is the small-heading position of the ego circle at
-//! offset c_l in {l_f, 0, -l_r} and p^ its value on the reference. The safe distance is
+//! offset c_l in {l_f, 0, -l_r} and p^ its value on the reference. For leaders and followers on
+//! a lane the plan uses, n is the longitudinal direction (-1, 0) or (1, 0): the gap is kept
+//! behind the leader and ahead of the follower whatever the reference does. The safe distance is
 //! d = 2 r + margin, plus a time gap times the speed of the rear vehicle of the pair: tau_l times
 //! the ego's reference speed for a leader, tau_f times the follower's speed for the target-lane
 //! follower of a change, so that the ego never tailgates and never cuts in too close. Side
@@ -298,12 +300,15 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
                     let (cx, cy) = (qx + cw * qpsi.cos(), qy + cw * qpsi.sin());
                     let (dx, dy) = (px - cx, py - cy);
                     let norm = (dx * dx + dy * dy).sqrt();
-                    let (nx, ny) = if norm > 1e-9 {
-                        (dx / norm, dy / norm)
-                    } else if nb.role != Role::Follower {
-                        (-1.0, 0.0)
-                    } else {
-                        (1.0, 0.0)
+                    // Leaders and followers on a lane the plan uses get the longitudinal direction:
+                    // a Taylor direction taken from a reference that already overlaps or passes the
+                    // leader would turn the constraint into "stay ahead" and let the plan drive
+                    // through it. Side vehicles get the first-order Taylor direction.
+                    let (nx, ny) = match nb.role {
+                        Role::Leader => (-1.0, 0.0),
+                        Role::Follower => (1.0, 0.0),
+                        Role::Side if norm > 1e-9 => (dx / norm, dy / norm),
+                        Role::Side => (-1.0, 0.0),
                     };
                     let c = 3 * l + wi;
                     // nx (p_x + c_l - cx) + ny (p_y + c_l psi - cy) + iota >= d
