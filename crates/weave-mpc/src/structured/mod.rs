@@ -142,6 +142,22 @@ fn add_ct(p: &Parsed, m: &[f64], gu: &mut [[f64; 2]], gx: &mut [[f64; 4]], gi: &
     }
 }
 
+/// dst += src for stage-indexed gradients.
+fn add_into(dst: (&mut [[f64; 2]], &mut [[f64; 4]], &mut [f64]), src: (&[[f64; 2]], &[[f64; 4]], &[f64])) {
+    for (d, s) in dst.0.iter_mut().zip(src.0) {
+        d[0] += s[0];
+        d[1] += s[1];
+    }
+    for (d, s) in dst.1.iter_mut().zip(src.1) {
+        for i in 0..4 {
+            d[i] += s[i];
+        }
+    }
+    for (d, s) in dst.2.iter_mut().zip(src.2) {
+        *d += s;
+    }
+}
+
 /// Reduced (dynamics-eliminated) gradient norm of a full-space gradient plus nu e on x_P.
 fn reduced_norm(p: &Parsed, gu: &[[f64; 2]], gx: &[[f64; 4]], gi: &[f64], nu: f64) -> f64 {
     let h = p.h;
@@ -308,17 +324,7 @@ impl StructuredSolver {
                 cu.iter().flatten().chain(cx.iter().flatten()).chain(ci.iter()).fold(0.0f64, |a, v| a.max(v.abs()));
             let gscale = gscale.max(1.0 + ct_scale);
             let (mut gu, mut gx, mut gi) = (fu.clone(), fx.clone(), fi.clone());
-            for t in 1..=h {
-                for i in 0..2 {
-                    gu[t][i] += cu[t][i];
-                }
-                for i in 0..4 {
-                    gx[t][i] += cx[t][i];
-                }
-            }
-            for (g, c) in gi.iter_mut().zip(&ci) {
-                *g += c;
-            }
+            add_into((&mut gu, &mut gx, &mut gi), (&cu, &cx, &ci));
             let dual = reduced_norm(p, &gu, &gx, &gi, nu);
             let primal = ri.iter().fold(re.abs(), |a, v| a.max(v.abs()));
             let gap: f64 = s.iter().zip(&lam).map(|(a, b)| a * b).sum();
@@ -379,17 +385,7 @@ impl StructuredSolver {
                 let (mut eu, mut ex, mut ei) = gradient_hess(p, &zz);
                 let lnew: Vec<f64> = (0..m).map(|r| lam[r] + dl[r]).collect();
                 add_ct(p, &lnew, &mut eu, &mut ex, &mut ei);
-                for t in 1..=h {
-                    for i in 0..2 {
-                        eu[t][i] += fu[t][i];
-                    }
-                    for i in 0..4 {
-                        ex[t][i] += fx[t][i];
-                    }
-                }
-                for (e, g) in ei.iter_mut().zip(&fi) {
-                    *e += g;
-                }
+                add_into((&mut eu, &mut ex, &mut ei), (&fu, &fx, &fi));
                 for i in 0..4 {
                     ex[h][i] += step.nu * p.term_e[i];
                 }
