@@ -142,3 +142,23 @@ fn results_do_not_depend_on_the_thread_count() {
     };
     assert_eq!(run(1), run(2));
 }
+
+/// The full safety check of the issue: 10-minute peak runs at 20, 60 and 100 % penetration.
+/// About 4 minutes in release on 2 cores, so not in the default run:
+/// `cargo test --release -p weave-control --test mpc -- --ignored`.
+#[test]
+#[ignore = "10-minute closed-loop runs; run with --release -- --ignored"]
+fn ten_minute_peak_runs_have_no_collisions() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/basel_peak.toml")).unwrap();
+    for (pen, seed) in [(0.2, 1), (0.6, 1), (1.0, 1), (0.2, 2), (0.6, 2), (1.0, 2)] {
+        let mut spec = ScenarioSpec::from_toml(&text).unwrap();
+        spec.fleet.penetration = pen;
+        let mut sim = Simulation::new(spec, seed);
+        let mut mpc = MpcController::default();
+        sim.run(&mut mpc, |_| {});
+        assert_eq!(sim.counters().collisions, 0, "penetration {pen}, seed {seed}: {:?}", sim.collision_events());
+        let (solves, _, fallbacks) = mpc.counts();
+        assert!(fallbacks * 1000 <= solves, "penetration {pen}, seed {seed}: {fallbacks} fallbacks");
+    }
+}
