@@ -105,23 +105,21 @@ fn gradient_hess(p: &Parsed, z: &Point) -> (Vec<[f64; 2]>, Vec<[f64; 4]>, Vec<f6
     (gu, gx, gi)
 }
 
-/// Full-space gradient of f + m' C z, per stage.
-fn gradient(p: &Parsed, z: &Point, m: Option<&[f64]>) -> (Vec<[f64; 2]>, Vec<[f64; 4]>, Vec<f64>) {
-    let (h, k) = (p.h, p.k);
-    let mut gu = vec![[0.0; 2]; h + 1];
-    let mut gx = vec![[0.0; 4]; h + 1];
-    let mut gi = vec![0.0; (h + 1) * k];
-    for t in 1..=h {
+/// Full-space gradient of f, per stage: the Hessian part plus the linear costs.
+fn gradient(p: &Parsed, z: &Point) -> (Vec<[f64; 2]>, Vec<[f64; 4]>, Vec<f64>) {
+    let k = p.k;
+    let (mut gu, mut gx, mut gi) = gradient_hess(p, z);
+    for t in 1..=p.h {
         let s = &p.stages[t];
-        gu[t] = std::array::from_fn(|i| s.r_diag[i] * z.u[t][i] + s.r_lin[i]);
-        gx[t] = std::array::from_fn(|i| s.q_diag[i] * z.x[t][i] + s.q_lin[i]);
-        let zeta: f64 = z.iota[t * k..(t + 1) * k].iter().sum();
-        for l in 0..k {
-            gi[t * k + l] = s.iota_diag[l] * z.iota[t * k + l] + s.iota_lin[l] + s.zeta_w * zeta + s.zeta_lin;
+        for i in 0..2 {
+            gu[t][i] += s.r_lin[i];
         }
-    }
-    if let Some(m) = m {
-        add_ct(p, m, &mut gu, &mut gx, &mut gi);
+        for i in 0..4 {
+            gx[t][i] += s.q_lin[i];
+        }
+        for l in 0..k {
+            gi[t * k + l] += s.iota_lin[l] + s.zeta_lin;
+        }
     }
     (gu, gx, gi)
 }
@@ -315,7 +313,7 @@ impl StructuredSolver {
             let cz: Vec<f64> = (0..m).map(|r| row_value(p, r, &z.u, &z.x, &z.iota)).collect();
             let ri: Vec<f64> = (0..m).map(|r| cz[r] + s[r] - p.rhs[r]).collect();
             let re = (0..4).map(|i| p.term_e[i] * z.x[h][i]).sum::<f64>() - p.term_rhs;
-            let (fu, fx, fi) = gradient(p, &z, None);
+            let (fu, fx, fi) = gradient(p, &z);
             let gscale = 1.0
                 + fu.iter().flatten().chain(fx.iter().flatten()).chain(fi.iter()).fold(0.0f64, |a, v| a.max(v.abs()));
             let (mut cu, mut cx, mut ci) = (vec![[0.0; 2]; h + 1], vec![[0.0; 4]; h + 1], vec![0.0; (h + 1) * k]);
