@@ -40,7 +40,6 @@ use weave_mpc::decision::{decide, LaneOption, Plan};
 use weave_mpc::formulation::{constant_speed_reference, LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
 use weave_mpc::{QpSolver, SolverKind};
 use weave_sim::driver::{follow_accel, lane_change_accels};
-use weave_sim::lateral::steer_to;
 use weave_sim::{Command, Controller, Vehicle, VehicleKind, WorldView};
 
 use crate::predictor::{ConstantVelocity, Trajectory, TrajectoryPredictor};
@@ -359,15 +358,7 @@ fn fallback(view: &WorldView<'_>, slot: usize) -> Command {
         .map(|l| follow_accel(&me.driver.idm, me.state.speed, view.leader(slot, l).map(|s| view.gap(slot, s))))
         .fold(f64::INFINITY, f64::min);
     let target = me.target_lane.filter(|&t| t != me.lane);
-    let steer = steer_to(
-        &view.drivers.lateral,
-        &me.dims.bicycle,
-        me.state.y,
-        me.state.heading,
-        me.state.speed,
-        view.road.lane_centre(target.unwrap_or(me.lane)),
-        view.fleet.max_steer_rad,
-    );
+    let steer = view.steer_to_lane(slot, target.unwrap_or(me.lane));
     Command { accel, steer, target_lane: target }
 }
 

@@ -56,6 +56,21 @@ impl<'a> WorldView<'a> {
         (self.step + u64::from(self.vehicles[slot].id)).is_multiple_of(every)
     }
 
+    /// Steering angle [rad] of the lateral controller that brings vehicle `slot` to the centre of
+    /// `lane`, with the driver population's gains and the fleet's steering limit.
+    pub fn steer_to_lane(&self, slot: usize, lane: u8) -> f64 {
+        let v = &self.vehicles[slot];
+        crate::lateral::steer_to(
+            &self.drivers.lateral,
+            &v.dims.bicycle,
+            v.state.y,
+            v.state.heading,
+            v.state.speed,
+            self.road.lane_centre(lane),
+            self.fleet.max_steer_rad,
+        )
+    }
+
     /// (gap [m], leader speed [m/s]) from `follower` to `leader`.
     pub fn gap(&self, follower: usize, leader: usize) -> (f64, f64) {
         let f = &self.vehicles[follower];

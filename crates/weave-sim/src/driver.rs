@@ -20,7 +20,6 @@
 use crate::controller::{Command, WorldView};
 use crate::idm::IdmParams;
 use crate::index::LaneIndex;
-use crate::lateral::steer_to;
 use crate::mobil::LaneChangeAccels;
 use crate::vehicle::Vehicle;
 
@@ -177,16 +176,7 @@ pub fn human_command(view: &WorldView<'_>, slot: usize) -> Command {
     for lane in lo..=hi {
         accel = accel.min(lane_accel(view, slot, &p, lane));
     }
-    let y_target = road.lane_centre(target.unwrap_or(me.lane));
     let fleet = view.fleet;
-    let steer = steer_to(
-        &view.drivers.lateral,
-        &me.dims.bicycle,
-        me.state.y,
-        me.state.heading,
-        me.state.speed,
-        y_target,
-        fleet.max_steer_rad,
-    );
+    let steer = view.steer_to_lane(slot, target.unwrap_or(me.lane));
     Command { accel: accel.clamp(-fleet.max_brake, fleet.max_accel), steer, target_lane: target }
 }

@@ -27,7 +27,6 @@ use crate::demand::{dimensions, generate, sample_driver, Arrival};
 use crate::detectors::{AggregateRow, CellState, Counters, CumulativeRow, EdieAccumulator};
 use crate::driver::human_command;
 use crate::index::LaneIndex;
-use crate::lateral::steer_to;
 use crate::metrics::{capacity_drop, Metrics};
 use crate::rng::{stream, Stream};
 use crate::road::{Destination, Origin, Road};
@@ -564,15 +563,7 @@ fn scripted_command(view: &WorldView<'_>, slot: usize, profile: &[[f64; 2]]) -> 
     let v = &view.vehicles[slot];
     let t_next = view.time + view.dt - v.arrival_time;
     let target = speed_at(profile, t_next);
-    let steer = steer_to(
-        &view.drivers.lateral,
-        &v.dims.bicycle,
-        v.state.y,
-        v.state.heading,
-        v.state.speed,
-        view.road.lane_centre(v.lane),
-        view.fleet.max_steer_rad,
-    );
+    let steer = view.steer_to_lane(slot, v.lane);
     Command { accel: (target - v.state.speed) / view.dt, steer, target_lane: None }
 }
 
