@@ -1,6 +1,7 @@
 //! The `weave` command-line tool.
 
 mod bench_mpc;
+mod predictor;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -21,6 +22,21 @@ enum Cmd {
         /// Scenario TOML file.
         file: std::path::PathBuf,
     },
+    /// Generate datasets.
+    Dataset {
+        #[command(subcommand)]
+        what: DatasetCmd,
+    },
+    /// Train models.
+    Train {
+        #[command(subcommand)]
+        what: TrainCmd,
+    },
+    /// Evaluate models.
+    Eval {
+        #[command(subcommand)]
+        what: EvalCmd,
+    },
     /// Speed benchmarks.
     Bench {
         #[command(subcommand)]
@@ -34,6 +50,24 @@ enum BenchCmd {
     Sim(simulate::BenchSimArgs),
     /// Record the MPC QPs of a short run, save the set, and time the solver per QP and decision.
     Mpc(bench_mpc::BenchMpcArgs),
+}
+
+#[derive(Subcommand)]
+enum DatasetCmd {
+    /// Samples of HV scenes around CAVs from random scenarios, split by scenario.
+    Predictor(predictor::DatasetArgs),
+}
+
+#[derive(Subcommand)]
+enum TrainCmd {
+    /// Train an HV trajectory predictor (resumes from the output folder's checkpoint).
+    Predictor(predictor::TrainArgs),
+}
+
+#[derive(Subcommand)]
+enum EvalCmd {
+    /// RMSE per predicted step of trajectory predictors, constant velocity included.
+    Predictor(predictor::EvalArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -51,6 +85,9 @@ fn main() -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Cmd::Dataset { what: DatasetCmd::Predictor(a) } => predictor::dataset(a),
+        Cmd::Train { what: TrainCmd::Predictor(a) } => predictor::train_cmd(a),
+        Cmd::Eval { what: EvalCmd::Predictor(a) } => predictor::eval_cmd(a),
         Cmd::Bench { what: BenchCmd::Sim(a) } => simulate::bench_sim(a),
         Cmd::Bench { what: BenchCmd::Mpc(a) } => bench_mpc::bench_mpc(a),
     }

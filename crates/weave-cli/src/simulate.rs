@@ -17,6 +17,12 @@ pub struct SimulateArgs {
     /// Controller of the CAVs (hdm, mpc).
     #[arg(long, default_value = "hdm")]
     pub controller: String,
+    /// HV trajectory predictor of the MPC: evolve (the shipped model), cv (constant velocity).
+    #[arg(long, default_value = "evolve")]
+    pub predictor: String,
+    /// Model folder for `--predictor evolve` (default: the shipped models/evolve).
+    #[arg(long)]
+    pub predictor_model: Option<PathBuf>,
     /// QP solver of the MPC (structured, clarabel).
     #[arg(long, default_value = "structured")]
     pub qp_solver: weave_mpc::SolverKind,
@@ -70,7 +76,14 @@ fn progress_bar(total: u64, quiet: bool) -> ProgressBar {
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
     let spec = load_scenario(a.scenario.as_ref(), a.penetration, a.duration)?;
-    let mut controller = weave_control::build(&a.controller, a.qp_solver).map_err(anyhow::Error::msg)?;
+    // The predictor only matters to the MPC; the HDM needs no model file.
+    let predictor: Box<dyn weave_control::TrajectoryPredictor> = if a.controller == "mpc" {
+        crate::predictor::build_predictor(&a.predictor, a.predictor_model.as_deref())?
+    } else {
+        Box::new(weave_control::ConstantVelocity)
+    };
+    let mut controller =
+        weave_control::build_with_predictor(&a.controller, a.qp_solver, predictor).map_err(anyhow::Error::msg)?;
     let mut sim = Simulation::new(spec, a.seed);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };

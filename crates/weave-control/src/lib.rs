@@ -17,19 +17,29 @@ pub mod predictor;
 
 pub use hdm::Hdm;
 pub use mpc::{MpcController, MpcSettings};
-pub use predictor::{ConstantVelocity, Trajectory, TrajectoryPredictor};
+pub use predictor::{scenes, surrounding_hvs, ConstantVelocity, Scene, Trajectory, TrajectoryPredictor};
 pub use weave_sim::{Command, Controller, WorldView};
 
 /// Names accepted by [`build`].
 pub const CONTROLLERS: &[&str] = &["hdm", "mpc"];
 
-/// Build the controller called `name` (the MPC with the given QP solver backend).
+/// Build the controller called `name` (the MPC with the given QP solver backend and the
+/// constant-velocity predictor).
 pub fn build(name: &str, qp_solver: weave_mpc::SolverKind) -> Result<Box<dyn Controller>, String> {
+    build_with_predictor(name, qp_solver, Box::new(ConstantVelocity))
+}
+
+/// Build the controller called `name`; the MPC uses `predictor` for the HVs.
+pub fn build_with_predictor(
+    name: &str,
+    qp_solver: weave_mpc::SolverKind,
+    predictor: Box<dyn TrajectoryPredictor>,
+) -> Result<Box<dyn Controller>, String> {
     match name {
         "hdm" => Ok(Box::new(Hdm)),
         "mpc" => {
             let settings = MpcSettings { solver: qp_solver, ..Default::default() };
-            Ok(Box::new(MpcController::new(settings, Box::new(ConstantVelocity))))
+            Ok(Box::new(MpcController::new(settings, predictor)))
         }
         other => Err(format!("unknown controller `{other}`; known: {}", CONTROLLERS.join(", "))),
     }

@@ -42,7 +42,7 @@ use weave_mpc::{QpSolver, SolverKind};
 use weave_sim::driver::{follow_accel, lane_change_accels};
 use weave_sim::{Command, Controller, Vehicle, VehicleKind, WorldView};
 
-use crate::predictor::{ConstantVelocity, Trajectory, TrajectoryPredictor};
+use crate::predictor::{scenes, ConstantVelocity, Trajectory, TrajectoryPredictor};
 
 /// Neighbour slots of every QP: leader and follower on the own and the target lane, and the
 /// in-lane leader of each where the nearest occupant is another vehicle. Always this many, so
@@ -105,6 +105,8 @@ pub struct MpcController {
     fallbacks: u64,
     solve_us: Vec<f64>,
     decision_us: Vec<f64>,
+    /// Wall time of the batched prediction per step [us].
+    predict_us: Vec<f64>,
     max_violation: f64,
     /// Failed solves by status.
     failed_by_status: BTreeMap<String, u64>,
@@ -138,6 +140,7 @@ impl MpcController {
             fallbacks: 0,
             solve_us: Vec::new(),
             decision_us: Vec::new(),
+            predict_us: Vec::new(),
             max_violation: 0.0,
             failed_by_status: BTreeMap::new(),
             record_stride: None,
@@ -215,7 +218,7 @@ impl MpcController {
         }
         hv.get(&s)
             .cloned()
-            .unwrap_or_else(|| ConstantVelocity.predict(view, &[s], self.settings.config.horizon, view.dt).remove(0))
+            .unwrap_or_else(|| ConstantVelocity::trajectory(view, s, self.settings.config.horizon, view.dt))
     }
 
     fn job(&self, view: &WorldView<'_>, slot: usize, hv: &BTreeMap<usize, Trajectory>) -> Job {
@@ -378,27 +381,16 @@ impl Controller for MpcController {
 
     fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
         let horizon = self.settings.config.horizon;
-        // One batched prediction for every HV that some CAV sees.
-        let mut hv_slots: Vec<usize> = Vec::new();
-        for &slot in cavs {
-            let me = &view.vehicles[slot];
-            for l in [me.lane.saturating_sub(1), me.lane, me.lane + 1] {
-                if l >= view.road.lanes {
-                    continue;
-                }
-                for s in [view.leader(slot, l), view.follower(slot, l)].into_iter().flatten() {
-                    if view.vehicles[s].kind != VehicleKind::Cav {
-                        hv_slots.push(s);
-                    }
-                }
-            }
-        }
-        hv_slots.sort_unstable();
-        hv_slots.dedup();
-        let preds = self.predictor.predict(view, &hv_slots, horizon, view.dt);
-        let hv: BTreeMap<usize, Trajectory> = hv_slots.into_iter().zip(preds).collect();
+        // One batched prediction for the scenes of all CAVs; each CAV uses the predictions made
+        // for its own scene (an HV it needs outside its scene is predicted at constant velocity).
+        let scenes = scenes(view, cavs);
+        let t = Instant::now();
+        let preds = self.predictor.predict(view, &scenes, horizon, view.dt);
+        self.predict_us.push(t.elapsed().as_secs_f64() * 1e6);
+        let hv: Vec<BTreeMap<usize, Trajectory>> =
+            scenes.into_iter().zip(preds).map(|(sc, p)| sc.hvs.into_iter().zip(p).collect()).collect();
 
-        let jobs: Vec<Job> = cavs.iter().map(|&s| self.job(view, s, &hv)).collect();
+        let jobs: Vec<Job> = cavs.iter().zip(&hv).map(|(&s, hv)| self.job(view, s, hv)).collect();
         if let Some(stride) = self.record_stride {
             if view.step.is_multiple_of(stride) {
                 self.recorded.extend(jobs.iter().flat_map(|j| j.options.iter().map(|o| o.problem.clone())));
@@ -456,6 +448,8 @@ impl Controller for MpcController {
             ("mpc_decision_us_median".into(), quantile(&self.decision_us, 0.5)),
             ("mpc_decision_us_p99".into(), quantile(&self.decision_us, 0.99)),
             ("mpc_max_violation".into(), self.max_violation),
+            ("predictor_us_per_step_median".into(), quantile(&self.predict_us, 0.5)),
+            ("predictor_us_per_step_p99".into(), quantile(&self.predict_us, 0.99)),
         ]
         .into_iter()
         .chain(self.failed_by_status.iter().map(|(k, v)| (format!("mpc_failed_{k}"), *v as f64)))

@@ -1,21 +1,63 @@
-//! HV trajectory prediction for the MPC: the [`TrajectoryPredictor`] trait and the
-//! constant-velocity baseline.
+//! HV trajectory prediction for the MPC: the [`TrajectoryPredictor`] trait, the scene a CAV
+//! predicts for, and the constant-velocity baseline.
 //!
-//! A predictor returns, for each requested vehicle, its positions (p_x, p_y, psi) at the next
-//! `horizon` steps of length `dt`. Requests are batched over all CAVs of a step so that a learned
-//! predictor can run one forward pass.
+//! A **scene** is one CAV (the ego) and its surrounding HVs ([`surrounding_hvs`]): the leader
+//! and the follower on its own lane and on each adjacent lane, within the sensing range, at
+//! most [`MAX_SCENE_HVS`] vehicles. A predictor returns, for every scene of a step, the
+//! positions (p_x, p_y, psi) of each of its HVs at the next `horizon` steps of length `dt`. All
+//! scenes of a step come in one call, so that a learned predictor runs one batched forward pass;
+//! the call takes `&mut self` so that a predictor may keep the history it needs (it sees every
+//! step at which CAVs are on the road, and must cope with gaps).
 
-use weave_sim::WorldView;
+use weave_sim::{VehicleKind, WorldView};
 
 /// Predicted (p_x [m], p_y [m], psi [rad]) for steps 1..=horizon.
 pub type Trajectory = Vec<[f64; 3]>;
 
-/// Predicts the trajectories of surrounding vehicles.
-pub trait TrajectoryPredictor: Send + Sync {
+/// Most HVs in one scene: leader and follower on three lanes.
+pub const MAX_SCENE_HVS: usize = 6;
+
+/// Longitudinal range within which an HV belongs to a CAV's scene [m] (the MPC's sensing range).
+pub const SCENE_RANGE_M: f64 = 100.0;
+
+/// One CAV and the HVs around it (slots of `view.vehicles`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Scene {
+    pub ego: usize,
+    pub hvs: Vec<usize>,
+}
+
+/// The HVs around the vehicle in `slot`: leader and follower on its lane and on the adjacent
+/// lanes (right, own, left; leader before follower), HVs only (CAVs share their plans), within
+/// [`SCENE_RANGE_M`], without repeats (a vehicle overlapping two lanes is seen once).
+pub fn surrounding_hvs(view: &WorldView<'_>, slot: usize) -> Vec<usize> {
+    let me = &view.vehicles[slot];
+    let mut out = Vec::with_capacity(MAX_SCENE_HVS);
+    for l in [me.lane.wrapping_sub(1), me.lane, me.lane + 1] {
+        if l >= view.road.lanes {
+            continue;
+        }
+        for s in [view.leader(slot, l), view.follower(slot, l)].into_iter().flatten() {
+            let v = &view.vehicles[s];
+            if v.kind != VehicleKind::Cav && (v.state.x - me.state.x).abs() <= SCENE_RANGE_M && !out.contains(&s) {
+                out.push(s);
+            }
+        }
+    }
+    out
+}
+
+/// The scenes of the given CAVs (in that order).
+pub fn scenes(view: &WorldView<'_>, cavs: &[usize]) -> Vec<Scene> {
+    cavs.iter().map(|&ego| Scene { ego, hvs: surrounding_hvs(view, ego) }).collect()
+}
+
+/// Predicts the trajectories of the HVs around each CAV.
+pub trait TrajectoryPredictor: Send {
     fn name(&self) -> &str;
 
-    /// Trajectories of the vehicles in `slots` of `view.vehicles`, in the same order.
-    fn predict(&self, view: &WorldView<'_>, slots: &[usize], horizon: usize, dt: f64) -> Vec<Trajectory>;
+    /// For each scene, the trajectories of its HVs in the order of `scene.hvs`.
+    fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>>;
 }
 
 /// Constant velocity: every vehicle keeps its speed and course (heading plus slip angle), except
@@ -25,34 +67,36 @@ pub trait TrajectoryPredictor: Send + Sync {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ConstantVelocity;
 
+impl ConstantVelocity {
+    /// The constant-velocity trajectory of the vehicle in `slot`.
+    pub fn trajectory(view: &WorldView<'_>, slot: usize, horizon: usize, dt: f64) -> Trajectory {
+        let v = &view.vehicles[slot];
+        let course = v.state.heading + v.dims.bicycle.slip_angle(v.steer);
+        let (sn, cs) = course.sin_cos();
+        let y_goal = view.road.lane_centre(v.target_lane.unwrap_or(v.lane));
+        (1..=horizon)
+            .map(|k| {
+                let d = v.state.speed * dt * k as f64;
+                let y = v.state.y + d * sn;
+                let y = if sn > 0.0 && v.state.y <= y_goal {
+                    y.min(y_goal)
+                } else if sn < 0.0 && v.state.y >= y_goal {
+                    y.max(y_goal)
+                } else {
+                    y
+                };
+                [v.state.x + d * cs, y, v.state.heading]
+            })
+            .collect()
+    }
+}
+
 impl TrajectoryPredictor for ConstantVelocity {
     fn name(&self) -> &str {
         "cv"
     }
 
-    fn predict(&self, view: &WorldView<'_>, slots: &[usize], horizon: usize, dt: f64) -> Vec<Trajectory> {
-        slots
-            .iter()
-            .map(|&s| {
-                let v = &view.vehicles[s];
-                let course = v.state.heading + v.dims.bicycle.slip_angle(v.steer);
-                let (sn, cs) = course.sin_cos();
-                let y_goal = view.road.lane_centre(v.target_lane.unwrap_or(v.lane));
-                (1..=horizon)
-                    .map(|k| {
-                        let d = v.state.speed * dt * k as f64;
-                        let y = v.state.y + d * sn;
-                        let y = if sn > 0.0 && v.state.y <= y_goal {
-                            y.min(y_goal)
-                        } else if sn < 0.0 && v.state.y >= y_goal {
-                            y.max(y_goal)
-                        } else {
-                            y
-                        };
-                        [v.state.x + d * cs, y, v.state.heading]
-                    })
-                    .collect()
-            })
-            .collect()
+    fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {
+        scenes.iter().map(|sc| sc.hvs.iter().map(|&s| Self::trajectory(view, s, horizon, dt)).collect()).collect()
     }
 }

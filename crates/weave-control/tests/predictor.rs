@@ -1,4 +1,4 @@
-use weave_control::{ConstantVelocity, Hdm, TrajectoryPredictor};
+use weave_control::{ConstantVelocity, Hdm, Scene, TrajectoryPredictor};
 use weave_sim::spec::InitialVehicleSpec;
 use weave_sim::{ScenarioSpec, Simulation};
 
@@ -17,7 +17,7 @@ fn constant_velocity_matches_a_straight_cruise() {
     }];
     let sim = Simulation::new(s, 1);
     let view = sim.view();
-    let p = ConstantVelocity.predict(&view, &[0], 16, 0.2);
+    let p = cv(&view);
     assert_eq!(p.len(), 1);
     assert_eq!(p[0].len(), 16);
     for (k, q) in p[0].iter().enumerate() {
@@ -32,7 +32,7 @@ fn constant_velocity_matches_a_straight_cruise() {
     vehicles[0].steer = 0.0;
     vehicles[0].target_lane = Some(2);
     let view = weave_sim::WorldView { vehicles: &vehicles, ..sim.view() };
-    let p = ConstantVelocity.predict(&view, &[0], 16, 0.2);
+    let p = cv(&view);
     let v = vehicles[0].state.speed;
     assert!((p[0][3][0] - vehicles[0].state.x - 0.8 * v * 0.1f64.cos()).abs() < 1e-9);
     assert!((p[0][3][1] - vehicles[0].state.y - 0.8 * v * 0.1f64.sin()).abs() < 1e-9);
@@ -41,6 +41,10 @@ fn constant_velocity_matches_a_straight_cruise() {
     // Without a signal it stays at its own lane centre.
     vehicles[0].target_lane = None;
     let view = weave_sim::WorldView { vehicles: &vehicles, ..sim.view() };
-    let p = ConstantVelocity.predict(&view, &[0], 16, 0.2);
+    let p = cv(&view);
     assert!((p[0][15][1] - vehicles[0].state.y).abs() < 1e-12);
+}
+
+fn cv(view: &weave_sim::WorldView<'_>) -> Vec<weave_control::Trajectory> {
+    ConstantVelocity.predict(view, &[Scene { ego: 0, hvs: vec![0] }], 16, 0.2).remove(0)
 }

@@ -1,0 +1,91 @@
+//! A trained model as the MPC's [`TrajectoryPredictor`].
+//!
+//! Every call observes the world (the tracks keep the last T_in steps of every vehicle), builds
+//! the samples of all scenes with HVs exactly as a dataset does, runs one batched forward pass
+//! and turns the relative predictions into absolute positions. The heading of a predicted step
+//! is the direction of its displacement where that is at least 0.5 m, else the current heading.
+//! A request the model was not trained for (a horizon or step length other than T_out and the
+//! dataset's dt) is answered by constant velocity.
+
+use std::path::Path;
+
+use burn::prelude::*;
+use weave_control::{ConstantVelocity, Scene, Trajectory, TrajectoryPredictor, WorldView};
+
+use crate::error::PredictError;
+use crate::eval::predict_relative;
+use crate::features::{Sample, K, T_OUT};
+use crate::model::TrajectoryModel;
+use crate::scene::scene_sample;
+use crate::store::load_model;
+use crate::tracks::Tracks;
+
+/// Step length the models are trained for [s].
+pub const MODEL_DT: f64 = 0.2;
+
+pub struct LearnedPredictor {
+    name: String,
+    model: TrajectoryModel,
+    device: Device,
+    tracks: Tracks,
+}
+
+/// Folder of the shipped default model, relative to the repository root.
+pub const SHIPPED_MODEL_DIR: &str = "models/evolve";
+
+impl LearnedPredictor {
+    pub fn new(name: &str, model: TrajectoryModel) -> Self {
+        Self { name: name.into(), model, device: Device::flex(), tracks: Tracks::rolling() }
+    }
+
+    /// The model of a model folder (card + weights).
+    pub fn from_dir(dir: &Path) -> Result<Self, PredictError> {
+        let device = Device::flex();
+        let (card, model) = load_model(dir, &device)?;
+        Ok(Self::new(card.config.kind.name(), model))
+    }
+
+    /// The shipped default model (`models/evolve` of the source tree this binary was built from).
+    pub fn shipped() -> Result<Self, PredictError> {
+        Self::from_dir(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(SHIPPED_MODEL_DIR))
+    }
+}
+
+impl TrajectoryPredictor for LearnedPredictor {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {
+        self.tracks.observe(view);
+        let mut out: Vec<Vec<Trajectory>> = ConstantVelocity.predict(view, scenes, horizon, dt);
+        if horizon != T_OUT || (dt - MODEL_DT).abs() > 1e-9 {
+            return out;
+        }
+        let with_hvs: Vec<usize> = (0..scenes.len()).filter(|&i| !scenes[i].hvs.is_empty()).collect();
+        if with_hvs.is_empty() {
+            return out;
+        }
+        let records: Vec<Vec<f32>> = with_hvs.iter().map(|&i| scene_sample(view, &self.tracks, &scenes[i])).collect();
+        let samples: Vec<Sample<'_>> = records.iter().map(|r| Sample(r)).collect();
+        let rel = predict_relative(&self.model, &samples, &self.device);
+        for (bi, &i) in with_hvs.iter().enumerate() {
+            for (k, &slot) in scenes[i].hvs.iter().enumerate() {
+                let v = &view.vehicles[slot];
+                let (x0, y0) = (v.state.x, v.state.y);
+                let mut prev = (x0, y0);
+                out[i][k] = (0..T_OUT)
+                    .map(|j| {
+                        let o = ((bi * K + k) * T_OUT + j) * 2;
+                        let p = (x0 + f64::from(rel[o]), y0 + f64::from(rel[o + 1]));
+                        let (dx, dy) = (p.0 - prev.0, p.1 - prev.1);
+                        let psi = if dx.hypot(dy) >= 0.5 { dy.atan2(dx) } else { v.state.heading };
+                        prev = p;
+                        [p.0, p.1, psi]
+                    })
+                    .collect();
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,87 @@
+//! Saving and loading model weights (burnpack bytes, written atomically) and the model card.
+
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::prelude::*;
+use burn::store::ModuleRecord;
+use burn::tensor::Bytes;
+use serde::{Deserialize, Serialize};
+
+use crate::error::PredictError;
+use crate::model::{ModelConfig, TrajectoryModel};
+
+/// File of the weights in a model folder.
+pub const WEIGHTS: &str = "model.bpk";
+/// File of the card in a model folder.
+pub const CARD: &str = "card.json";
+
+/// What a model folder says about its model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelCard {
+    pub config: ModelConfig,
+    /// The training settings.
+    pub training: serde_json::Value,
+    /// Command that generated the training data, from the dataset header.
+    pub data_command: String,
+    /// Dataset folder used.
+    pub data: String,
+    /// Epoch of the kept (best validation) weights.
+    pub best_epoch: usize,
+    /// Validation RMSE of the kept weights, over all steps and both axes [m].
+    pub val_rmse_m: f64,
+    /// (epoch, mean training loss [m^2], validation RMSE [m]) per finished epoch.
+    pub history: Vec<(usize, f64, f64)>,
+    /// sha256 of `model.bpk`, hex.
+    pub sha256: String,
+}
+
+/// Write `bytes` to `path` through a temporary file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PredictError> {
+    weave_sim::output::write_atomic(path, bytes).map_err(|e| PredictError::Io { path: path.to_path_buf(), source: e })
+}
+
+/// The weights of `model` as burnpack bytes.
+pub fn model_bytes(model: &TrajectoryModel, path: &Path) -> Result<Vec<u8>, PredictError> {
+    let rec = |why: String| PredictError::Record { path: path.to_path_buf(), why };
+    let bytes = model.clone().into_record().into_bytes().map_err(|e| rec(format!("{e:?}")))?;
+    Ok(bytes.to_vec())
+}
+
+/// A model of `config` with the weights in `bytes` (from `origin`, for errors).
+pub fn model_from_bytes(
+    config: &ModelConfig,
+    bytes: Vec<u8>,
+    origin: &Path,
+    device: &Device,
+) -> Result<TrajectoryModel, PredictError> {
+    let rec = |why: String| PredictError::Record { path: origin.to_path_buf(), why };
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).map_err(|e| rec(format!("{e:?}")))?;
+    TrajectoryModel::new(config, device).try_load_record(record).map_err(|e| rec(format!("{e:?}")))
+}
+
+/// Load a model folder (card + weights), checking the weights against the card's sha256.
+pub fn load_model(dir: &Path, device: &Device) -> Result<(ModelCard, TrajectoryModel), PredictError> {
+    let card_path = dir.join(CARD);
+    let text = read(&card_path)?;
+    let card: ModelCard = serde_json::from_slice(&text)
+        .map_err(|e| PredictError::Format { path: card_path.clone(), why: e.to_string() })?;
+    let wpath = dir.join(WEIGHTS);
+    let bytes = read(&wpath)?;
+    let sha = sha256_hex(&bytes);
+    if sha != card.sha256 {
+        return Err(PredictError::Record { path: wpath, why: format!("sha256 {sha} differs from the card's") });
+    }
+    let model = model_from_bytes(&card.config, bytes, &wpath, device)?;
+    Ok((card, model))
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, PredictError> {
+    std::fs::read(path).map_err(|e| PredictError::Io { path: PathBuf::from(path), source: e })
+}
+
+/// sha256 of `bytes` as lower-case hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
