@@ -248,8 +248,7 @@ pub fn scenario_samples(cfg: &DatasetConfig, d: &ScenarioDraw) -> Result<Vec<f32
     let mut sim = Simulation::new(spec, d.seed);
     let mut tracks = Tracks::complete();
     let mut data = Vec::new();
-    // (record index, step, node ids) of samples whose targets are filled in after the run.
-    let mut pending: Vec<(usize, u64, Vec<u32>)> = Vec::new();
+    let mut n = 0;
     tracks.observe(&sim.view());
     while !sim.finished() {
         sim.step(controller.as_mut());
@@ -267,17 +266,18 @@ pub fn scenario_samples(cfg: &DatasetConfig, d: &ScenarioDraw) -> Result<Vec<f32
             .map(|(s, _)| s)
             .collect();
         for sc in scenes(&view, &cavs).into_iter().filter(|sc| !sc.hvs.is_empty()) {
-            let ids = sc.hvs.iter().map(|&s| view.vehicles[s].id).collect();
-            pending.push((data.len() / SAMPLE_LEN, view.step, ids));
             data.extend(scene_sample(&view, &tracks, &sc));
+            n += 1;
         }
     }
-    for (r, t, ids) in &pending {
-        let rec = &mut data[r * SAMPLE_LEN..(r + 1) * SAMPLE_LEN];
-        for (k, &id) in ids.iter().enumerate() {
-            set_future(rec, k, &tracks.future(id, *t));
+    // The targets, from the complete tracks.
+    for rec in data.chunks_exact_mut(SAMPLE_LEN) {
+        let m = Sample(rec).meta();
+        for (k, &id) in m.nodes.iter().enumerate() {
+            set_future(rec, k, &tracks.future(id, m.step));
         }
     }
+    debug_assert_eq!(n * SAMPLE_LEN, data.len());
     // A sample none of whose nodes stays on the road for a step carries no target.
     let mut kept = Vec::with_capacity(data.len());
     for rec in data.chunks_exact(SAMPLE_LEN) {
@@ -326,7 +326,7 @@ pub fn generate(
             }
         }
         let header = Header {
-            format: "weave-predictor-dataset/1".into(),
+            format: "weave-predictor-dataset/2".into(),
             command: command.into(),
             config: cfg.clone(),
             split: split.into(),

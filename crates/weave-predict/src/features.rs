@@ -36,14 +36,16 @@ pub const RAW: usize = 6;
 pub type Observation = [f32; 5];
 
 /// Length of one sample in f32 values (the on-disk record).
-pub const SAMPLE_LEN: usize = 1 + 2 * T_IN + K * NODE_LEN;
+pub const SAMPLE_LEN: usize = 1 + 2 * T_IN + K * NODE_LEN + META_LEN;
+/// Trailing identification of a sample: step t, ego id, node ids (exact in f32 below 2^24).
+pub const META_LEN: usize = 2 + K;
 /// Values per node: history, future (x, y, valid), constant-velocity prediction (x, y).
 pub const NODE_LEN: usize = T_IN * RAW + T_OUT * 3 + T_OUT * 2;
 
 /// One scene at one step, as a flat record of [`SAMPLE_LEN`] values:
-/// `[n, ego (x, y) x T_in, node 0, ..., node K-1]`, each node
-/// `[(x, y, v, psi, s, valid) x T_in, (x, y, valid) x T_out, (x, y) x T_out]`; nodes past `n`
-/// are zeros. Future positions are absolute (m), the constant-velocity prediction is absolute.
+/// `[n, ego (x, y) x T_in, node 0, ..., node K-1, t, ego id, node ids x K]`, each node
+/// `[(x, y, v, psi, s, valid) x T_in, (x, y, valid) x T_out, (x, y) x T_out]`; nodes and ids
+/// past `n` are zeros. Future positions are absolute (m), the constant-velocity prediction is absolute.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample<'a>(pub &'a [f32]);
 
@@ -51,7 +53,7 @@ pub struct Sample<'a>(pub &'a [f32]);
 /// at all of them, or its earliest position repeats); each node gives its observations
 /// (None where not observed, the last one present), future positions (None after it left)
 /// and constant-velocity prediction.
-pub fn build_sample(ego: &[[f32; 2]; T_IN], nodes: &[NodeData]) -> Vec<f32> {
+pub fn build_sample(ego: &[[f32; 2]; T_IN], nodes: &[NodeData], meta: &Meta) -> Vec<f32> {
     assert!(nodes.len() <= K, "at most K nodes");
     let mut v = vec![0.0f32; SAMPLE_LEN];
     v[0] = nodes.len() as f32;
@@ -84,10 +86,34 @@ pub fn build_sample(ego: &[[f32; 2]; T_IN], nodes: &[NodeData]) -> Vec<f32> {
             v[oc + 2 * i + 1] = c[1];
         }
     }
+    let om = SAMPLE_LEN - META_LEN;
+    v[om] = meta.step as f32;
+    v[om + 1] = meta.ego as f32;
+    for (k, id) in meta.nodes.iter().enumerate() {
+        v[om + 2 + k] = *id as f32;
+    }
     v
 }
 
+/// Which step and vehicles a sample is about.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Meta {
+    pub step: u64,
+    pub ego: u32,
+    pub nodes: Vec<u32>,
+}
+
 impl Sample<'_> {
+    /// Step, ego id and node ids.
+    pub fn meta(&self) -> Meta {
+        let om = SAMPLE_LEN - META_LEN;
+        Meta {
+            step: self.0[om] as u64,
+            ego: self.0[om + 1] as u32,
+            nodes: (0..self.nodes()).map(|k| self.0[om + 2 + k] as u32).collect(),
+        }
+    }
+
     pub fn nodes(&self) -> usize {
         self.0[0] as usize
     }

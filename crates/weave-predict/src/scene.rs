@@ -5,7 +5,7 @@
 use weave_control::{ConstantVelocity, Scene};
 use weave_sim::WorldView;
 
-use crate::features::{build_sample, NodeData, T_OUT};
+use crate::features::{build_sample, Meta, NodeData, T_OUT};
 use crate::tracks::Tracks;
 
 /// The sample of `scene` at `view.step`, without targets (a dataset fills them in with
@@ -27,5 +27,10 @@ pub fn scene_sample(view: &WorldView<'_>, tracks: &Tracks, scene: &Scene) -> Vec
             }
         })
         .collect();
-    build_sample(&ego, &nodes)
+    let meta = Meta {
+        step: t,
+        ego: view.vehicles[scene.ego].id,
+        nodes: scene.hvs.iter().map(|&s| view.vehicles[s].id).collect(),
+    };
+    build_sample(&ego, &nodes, &meta)
 }

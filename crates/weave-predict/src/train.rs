@@ -75,7 +75,8 @@ pub struct TrainState {
     pub loss_sum: f64,
     pub loss_count: usize,
     pub best_epoch: usize,
-    pub best_val_rmse: f64,
+    /// Best validation RMSE so far [m] (None before the first validation).
+    pub best_val_rmse: Option<f64>,
     pub history: Vec<(usize, f64, f64)>,
     pub config: Option<TrainConfig>,
 }
@@ -133,7 +134,7 @@ pub fn train(
     let mut model = TrajectoryModel::new(&cfg.model, &device);
     let mut optim = AdamConfig::new().init();
     let state_path = ck.join("state.json");
-    let mut st = TrainState { best_val_rmse: f64::INFINITY, ..Default::default() };
+    let mut st = TrainState::default();
     let resumed = state_path.exists();
     if resumed {
         let text = std::fs::read(&state_path).map_err(io(&state_path))?;
@@ -185,8 +186,8 @@ pub fn train(
         let val_rmse = rmse_overall(&valid, val, 256);
         let mean_loss = st.loss_sum / st.loss_count.max(1) as f64;
         st.history.push((st.epoch, mean_loss, val_rmse));
-        if val_rmse < st.best_val_rmse {
-            st.best_val_rmse = val_rmse;
+        if st.best_val_rmse.is_none_or(|b| val_rmse < b) {
+            st.best_val_rmse = Some(val_rmse);
             st.best_epoch = st.epoch;
             let bytes = model_bytes(&valid, &out.join(WEIGHTS))?;
             write_atomic(&out.join(WEIGHTS), &bytes)?;
@@ -231,7 +232,7 @@ fn write_card(
         data_command: data_command.into(),
         data: data_dir.display().to_string(),
         best_epoch: st.best_epoch,
-        val_rmse_m: st.best_val_rmse,
+        val_rmse_m: st.best_val_rmse.unwrap_or(f64::NAN),
         history: st.history.clone(),
         sha256: sha,
     };
