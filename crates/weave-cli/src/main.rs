@@ -50,6 +50,8 @@ enum BenchCmd {
     Sim(simulate::BenchSimArgs),
     /// Record the MPC QPs of a short run, save the set, and time the solver per QP and decision.
     Mpc(bench_mpc::BenchMpcArgs),
+    /// Time one batched HV prediction for 60 CAV scenes (set RAYON_NUM_THREADS=1 for one core).
+    Predictor(predictor::BenchPredictorArgs),
 }
 
 #[derive(Subcommand)]
@@ -90,5 +92,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Eval { what: EvalCmd::Predictor(a) } => predictor::eval_cmd(a),
         Cmd::Bench { what: BenchCmd::Sim(a) } => simulate::bench_sim(a),
         Cmd::Bench { what: BenchCmd::Mpc(a) } => bench_mpc::bench_mpc(a),
+        Cmd::Bench { what: BenchCmd::Predictor(a) } => predictor::bench_predictor(a),
     }
 }

@@ -183,3 +183,100 @@ pub fn build_predictor(name: &str, model_dir: Option<&Path>) -> Result<Box<dyn w
         other => bail!("unknown predictor `{other}`; known: evolve, cv"),
     }
 }
+
+#[derive(Args, Debug)]
+pub struct BenchPredictorArgs {
+    /// Scenes (CAVs) per batched call.
+    #[arg(long, default_value_t = 60)]
+    pub cavs: usize,
+    /// Penetration of the run the scenes are taken from (HVs are needed around the CAVs).
+    #[arg(long, default_value_t = 0.5)]
+    pub penetration: f64,
+    /// Timed calls.
+    #[arg(long, default_value_t = 200)]
+    pub repeat: usize,
+    /// Model folder (default: the shipped models/evolve).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Time an untrained model of this kind and hidden width instead (speed does not depend on
+    /// the weights), e.g. `--untrained evolve:16:8` (kind:hidden:graph_hidden).
+    #[arg(long)]
+    pub untrained: Option<String>,
+}
+
+/// Time one batched prediction for `cavs` scenes taken from a peak run (HDM), scenes repeated
+/// when the run has fewer CAVs with HVs around them. Run with RAYON_NUM_THREADS=1 for one core.
+pub fn bench_predictor(a: BenchPredictorArgs) -> Result<()> {
+    use weave_control::TrajectoryPredictor;
+    let mut spec = weave_sim::ScenarioSpec::from_toml(include_str!("../../../scenarios/basel_peak.toml"))?;
+    spec.fleet.penetration = a.penetration;
+    spec.duration_s = 60.0;
+    spec.validate()?;
+    let mut p = match (&a.untrained, &a.model) {
+        (Some(u), _) => {
+            let parts: Vec<&str> = u.split(':').collect();
+            let [kind, hidden, graph_hidden] = parts[..] else {
+                bail!("--untrained KIND:HIDDEN:GRAPH_HIDDEN, not `{u}`");
+            };
+            let cfg = weave_predict::model::ModelConfig {
+                kind: kind.parse().map_err(anyhow::Error::msg)?,
+                hidden: hidden.parse().context("--untrained: hidden")?,
+                graph_hidden: graph_hidden.parse().context("--untrained: graph_hidden")?,
+            };
+            let m = weave_predict::model::TrajectoryModel::new(&cfg, &weave_predict::Device::flex());
+            weave_predict::learned::LearnedPredictor::new(kind, m)
+        }
+        (None, Some(d)) => weave_predict::learned::LearnedPredictor::from_dir(d)?,
+        (None, None) => weave_predict::learned::LearnedPredictor::shipped()?,
+    };
+    let mut sim = weave_sim::Simulation::new(spec, a.seed);
+    let horizon = weave_predict::features::T_OUT;
+    let mut scenes = Vec::new();
+    let mut times = Vec::new();
+    while !sim.finished() {
+        sim.step(&mut weave_control::Hdm);
+        let view = sim.view();
+        let cavs: Vec<usize> = (0..view.vehicles.len())
+            .filter(|&s| view.vehicles[s].kind == weave_sim::VehicleKind::Cav)
+            .collect();
+        let mut sc: Vec<_> = weave_control::scenes(&view, &cavs).into_iter().filter(|s| !s.hvs.is_empty()).collect();
+        if sc.is_empty() {
+            continue;
+        }
+        let base = sc.clone();
+        while sc.len() < a.cavs {
+            sc.extend(base.iter().take(a.cavs - sc.len()).cloned());
+        }
+        sc.truncate(a.cavs);
+        let t = std::time::Instant::now();
+        let out = p.predict(&view, &sc, horizon, view.dt);
+        let us = t.elapsed().as_secs_f64() * 1e6;
+        if view.time >= 0.0 {
+            times.push(us);
+        }
+        std::hint::black_box(out);
+        scenes = sc;
+        if times.len() >= a.repeat {
+            break;
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    if times.is_empty() {
+        bail!("no step with CAVs and HVs");
+    }
+    let q = |f: f64| times[((times.len() - 1) as f64 * f).round() as usize];
+    let nodes: usize = scenes.iter().map(|s| s.hvs.len()).sum();
+    println!(
+        "bench predictor ({}, {} scenes, {} HV nodes in the last call, {} rayon threads): median {:.0} us, p99 {:.0} us per batched call over {} steps",
+        p.name(),
+        scenes.len(),
+        nodes,
+        rayon::current_num_threads(),
+        q(0.5),
+        q(0.99),
+        times.len()
+    );
+    Ok(())
+}

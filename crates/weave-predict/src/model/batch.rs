@@ -16,6 +16,7 @@ use crate::features::{Sample, K, NODE_FEATURES, T_IN, T_OUT};
 /// | `cv` | B x K x T_out x 2 | constant-velocity prediction relative to the last position (m) |
 /// | `target` | B x K x T_out x 2 | true positions relative to the last position (m) |
 /// | `tmask` | B x K x T_out | 1 where the target exists |
+/// | `present` | N | indices b K + k of the N present nodes (the per-node layers run on these only) |
 #[derive(Clone, Debug)]
 pub struct Batch {
     pub feats: Tensor<4>,
@@ -26,6 +27,7 @@ pub struct Batch {
     pub cv: Tensor<4>,
     pub target: Tensor<4>,
     pub tmask: Tensor<3>,
+    pub present: Tensor<1, Int>,
 }
 
 impl Batch {
@@ -39,10 +41,14 @@ impl Batch {
         let mut cv = Vec::with_capacity(b * K * T_OUT * 2);
         let mut target = Vec::with_capacity(b * K * T_OUT * 2);
         let mut tmask = Vec::with_capacity(b * K * T_OUT);
-        for s in samples {
+        let mut present_idx: Vec<i64> = Vec::with_capacity(b * K);
+        for (bi, s) in samples.iter().enumerate() {
             let n = s.nodes();
             for k in 0..K {
                 let present = k < n;
+                if present {
+                    present_idx.push((bi * K + k) as i64);
+                }
                 for i in 0..T_IN {
                     if present {
                         let ft = s.features(k, i);
@@ -86,6 +92,10 @@ impl Batch {
             cv: Tensor::from_data(t(cv, vec![b, K, T_OUT, 2]), device),
             target: Tensor::from_data(t(target, vec![b, K, T_OUT, 2]), device),
             tmask: Tensor::from_data(t(tmask, vec![b, K, T_OUT]), device),
+            present: {
+                let n = present_idx.len();
+                Tensor::from_data(TensorData::new(present_idx, vec![n]), device)
+            },
         }
     }
 }

@@ -27,28 +27,37 @@ use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::{relu, sigmoid, softmax, tanh};
 
-/// GRU cell on the columns of a weight matrix (input and hidden size F).
+/// GRU cell on the columns of a weight matrix (input and hidden size F). The reset and update
+/// gates share one input and one hidden projection (2F outputs each), which halves the number of
+/// small matrix products per step without changing the cell.
 #[derive(Module, Debug)]
 pub struct MatrixGru {
-    wr: Linear,
-    ur: Linear,
-    wu: Linear,
-    uu: Linear,
-    wc: Linear,
-    uc: Linear,
+    gates_x: Linear,
+    gates_w: Linear,
+    cand_x: Linear,
+    cand_w: Linear,
+    f: usize,
 }
 
 impl MatrixGru {
     fn new(f: usize, device: &Device) -> Self {
-        let l = |bias| LinearConfig::new(f, f).with_bias(bias).init(device);
-        Self { wr: l(true), ur: l(false), wu: l(true), uu: l(false), wc: l(true), uc: l(false) }
+        Self {
+            gates_x: LinearConfig::new(f, 2 * f).init(device),
+            gates_w: LinearConfig::new(f, 2 * f).with_bias(false).init(device),
+            cand_x: LinearConfig::new(f, f).init(device),
+            cand_w: LinearConfig::new(f, f).with_bias(false).init(device),
+            f,
+        }
     }
 
-    /// x, w: [N x F] (one row per column of W); returns the new w.
+    /// x, w: [N x F] (one row per column of W); returns the new w:
+    /// r, u = sigmoid(W_x x + U_w w + b), c = tanh(W_c x + U_c (r * w) + b_c),
+    /// w' = w + u * (c - w).
     fn forward(&self, x: Tensor<2>, w: Tensor<2>) -> Tensor<2> {
-        let r = sigmoid(self.wr.forward(x.clone()) + self.ur.forward(w.clone()));
-        let u = sigmoid(self.wu.forward(x.clone()) + self.uu.forward(w.clone()));
-        let c = tanh(self.wc.forward(x) + self.uc.forward(r * w.clone()));
+        let g = sigmoid(self.gates_x.forward(x.clone()) + self.gates_w.forward(w.clone()));
+        let r = g.clone().narrow(1, 0, self.f);
+        let u = g.narrow(1, self.f, self.f);
+        let c = tanh(self.cand_x.forward(x) + self.cand_w.forward(r * w.clone()));
         w.clone() + u * (c - w)
     }
 }
@@ -77,22 +86,31 @@ impl EvolveGcn {
     }
 
     /// feats [B, K, T, F], mask [B, K], adj [B, K, K] -> [B, K, T, H].
+    ///
+    /// Everything that does not depend on W_t (the summaries of all steps, A_hat H_t) is
+    /// computed for all steps at once; the loop over the steps only runs the GRU and one
+    /// product (A_hat H_t) W_t.
     pub fn forward(&self, feats: Tensor<4>, mask: Tensor<2>, adj: Tensor<3>) -> Tensor<4> {
         let [b, k, t_in, f] = feats.dims();
         let (fh, hh) = (self.f, self.h);
         debug_assert_eq!(f, fh);
+        // Summaries: masked softmax over the nodes of a learned score, per step.
+        let neg = (mask - 1.0).unsqueeze_dim::<3>(2).unsqueeze_dim::<4>(3) * 1e4;
+        let alpha = softmax(self.score.forward(feats.clone()) + neg, 1);
+        let s: Tensor<3> = (alpha * feats.clone()).sum_dim(1).reshape([b, t_in, f]);
+        let z: Tensor<4> = self.summary.forward(s).reshape([b, t_in, fh, hh]);
+        // A_hat H_t for all steps: [B, T, K, F].
+        let a: Tensor<4> = adj.unsqueeze_dim::<4>(1).repeat_dim(1, t_in);
+        let ah = a.matmul(feats.swap_dims(1, 2));
         let mut w: Tensor<3> = self.w0.val().unsqueeze_dim::<3>(0).repeat_dim(0, b);
-        let neg = (mask.clone() - 1.0).unsqueeze_dim::<3>(2) * 1e4;
         let mut outs = Vec::with_capacity(t_in);
         for t in 0..t_in {
-            let h: Tensor<3> = feats.clone().narrow(2, t, 1).reshape([b, k, f]);
-            let alpha = softmax(self.score.forward(h.clone()) + neg.clone(), 1);
-            let s: Tensor<2> = (alpha * h.clone()).sum_dim(1).reshape([b, f]);
-            let z: Tensor<3> = self.summary.forward(s).reshape([b, fh, hh]);
-            let x = z.swap_dims(1, 2).reshape([b * hh, fh]);
+            let zt: Tensor<3> = z.clone().narrow(1, t, 1).reshape([b, fh, hh]);
+            let x = zt.swap_dims(1, 2).reshape([b * hh, fh]);
             let wc = w.swap_dims(1, 2).reshape([b * hh, fh]);
             w = self.gru.forward(x, wc).reshape([b, hh, fh]).swap_dims(1, 2);
-            outs.push(relu(adj.clone().matmul(h.matmul(w.clone()))));
+            let aht: Tensor<3> = ah.clone().narrow(1, t, 1).reshape([b, k, f]);
+            outs.push(relu(aht.matmul(w.clone())));
         }
         Tensor::stack(outs, 2)
     }

@@ -8,7 +8,7 @@
 //! | `pishgu` | none | same (Pishgu: GIN + CBAM + CNN) |
 //!
 //! Per node, the observed steps form a sequence of C channels: the node features (F), the graph
-//! branch output of the step (H, if any) and the GIN embedding (H, the same on every step). A
+//! branch output of the step (H_g, if any) and the GIN embedding (H, the same on every step). A
 //! convolution maps C to H channels, three CBAM blocks follow, and the head (a convolution and
 //! a linear layer over the flattened sequence) outputs per predicted step a displacement
 //! correction delta_j (m). The prediction, relative to the last observed position q_0, is
@@ -31,6 +31,7 @@ use burn::nn::conv::Conv1d;
 use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
+use burn::tensor::IndexingUpdateOp;
 use serde::{Deserialize, Serialize};
 
 pub use batch::Batch;
@@ -75,13 +76,21 @@ impl std::str::FromStr for ModelKind {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelConfig {
     pub kind: ModelKind,
-    /// Hidden width H of every branch and block (32).
+    /// Width H of the GIN embedding, the CBAM blocks and the head (16).
     pub hidden: usize,
+    /// Width H_g of the graph-convolution output (8): the GRU of EvolveGCN-H evolves an
+    /// F x H_g weight matrix per scene, so its cost grows with H_g.
+    #[serde(default = "default_graph_hidden")]
+    pub graph_hidden: usize,
+}
+
+fn default_graph_hidden() -> usize {
+    8
 }
 
 impl ModelConfig {
     pub fn new(kind: ModelKind) -> Self {
-        Self { kind, hidden: 32 }
+        Self { kind, hidden: 16, graph_hidden: default_graph_hidden() }
     }
 }
 
@@ -100,12 +109,12 @@ pub struct TrajectoryModel {
 
 impl TrajectoryModel {
     pub fn new(cfg: &ModelConfig, device: &Device) -> Self {
-        let (f, h) = (NODE_FEATURES, cfg.hidden);
+        let (f, h, hg) = (NODE_FEATURES, cfg.hidden, cfg.graph_hidden);
         let graph = cfg.kind != ModelKind::Pishgu;
-        let c = f + h + if graph { h } else { 0 };
+        let c = f + h + if graph { hg } else { 0 };
         Self {
-            evolve: (cfg.kind == ModelKind::Evolve).then(|| EvolveGcn::new(f, h, device)),
-            gcn: (cfg.kind == ModelKind::GcnPishgu).then(|| StaticGcn::new(f, h, device)),
+            evolve: (cfg.kind == ModelKind::Evolve).then(|| EvolveGcn::new(f, hg, device)),
+            gcn: (cfg.kind == ModelKind::GcnPishgu).then(|| StaticGcn::new(f, hg, device)),
             gin: Gin::new(2 * T_IN, h, device),
             input: conv3(c, h, device),
             blocks: (0..3).map(|_| Cbam::new(h, device)).collect(),
@@ -131,12 +140,21 @@ impl TrajectoryModel {
         let x: Tensor<4> = Tensor::cat(parts, 3);
         let c = x.dims()[3];
         debug_assert!(c >= f);
-        let mut y = relu(self.input.forward(x.reshape([bs * k, t_in, c]).swap_dims(1, 2)));
+        // The per-node layers run on the present nodes only (absent slots stay zero).
+        let x: Tensor<3> = x.reshape([bs * k, t_in, c]).select(0, b.present.clone());
+        let n = x.dims()[0];
+        let mut y = relu(self.input.forward(x.swap_dims(1, 2)));
         for blk in &self.blocks {
             y = blk.forward(y);
         }
-        let y = relu(self.head_conv.forward(y)).reshape([bs * k, h * t_in]);
-        let delta: Tensor<4> = self.head.forward(y).reshape([bs, k, T_OUT, 2]);
+        let y = relu(self.head_conv.forward(y)).reshape([n, h * t_in]);
+        let delta = Tensor::<2>::zeros([bs * k, 2 * T_OUT], &b.feats.device()).select_assign(
+            0,
+            b.present.clone(),
+            self.head.forward(y),
+            IndexingUpdateOp::Assign,
+        );
+        let delta: Tensor<4> = delta.reshape([bs, k, T_OUT, 2]);
         b.cv.clone() + delta.cumsum(2)
     }
 
