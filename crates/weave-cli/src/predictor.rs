@@ -238,9 +238,8 @@ pub fn bench_predictor(a: BenchPredictorArgs) -> Result<()> {
     while !sim.finished() {
         sim.step(&mut weave_control::Hdm);
         let view = sim.view();
-        let cavs: Vec<usize> = (0..view.vehicles.len())
-            .filter(|&s| view.vehicles[s].kind == weave_sim::VehicleKind::Cav)
-            .collect();
+        let cavs: Vec<usize> =
+            (0..view.vehicles.len()).filter(|&s| view.vehicles[s].kind == weave_sim::VehicleKind::Cav).collect();
         let mut sc: Vec<_> = weave_control::scenes(&view, &cavs).into_iter().filter(|s| !s.hvs.is_empty()).collect();
         if sc.is_empty() {
             continue;

@@ -17,7 +17,7 @@ use crate::eval::predict_relative;
 use crate::features::{Sample, K, T_OUT};
 use crate::model::TrajectoryModel;
 use crate::scene::scene_sample;
-use crate::store::load_model;
+use crate::store::{load_model, model_from_bytes, sha256_hex, ModelCard, CARD, WEIGHTS};
 use crate::tracks::Tracks;
 
 /// Step length the models are trained for [s].
@@ -32,6 +32,8 @@ pub struct LearnedPredictor {
 
 /// Folder of the shipped default model, relative to the repository root.
 pub const SHIPPED_MODEL_DIR: &str = "models/evolve";
+const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../../models/evolve/model.bpk");
+const SHIPPED_CARD: &str = include_str!("../../../models/evolve/card.json");
 
 impl LearnedPredictor {
     pub fn new(name: &str, model: TrajectoryModel) -> Self {
@@ -45,9 +47,27 @@ impl LearnedPredictor {
         Ok(Self::new(card.config.kind.name(), model))
     }
 
-    /// The shipped default model (`models/evolve` of the source tree this binary was built from).
+    /// The shipped default model: `models/evolve` of the source tree, compiled into the binary
+    /// (56 KB), so that it loads without any file or download; checked against its card's sha256.
     pub fn shipped() -> Result<Self, PredictError> {
-        Self::from_dir(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(SHIPPED_MODEL_DIR))
+        let origin = Path::new(SHIPPED_MODEL_DIR);
+        let card: ModelCard = serde_json::from_str(SHIPPED_CARD)
+            .map_err(|e| PredictError::Format { path: origin.join(CARD), why: e.to_string() })?;
+        let sha = sha256_hex(SHIPPED_WEIGHTS);
+        if sha != card.sha256 {
+            return Err(PredictError::Record {
+                path: origin.join(WEIGHTS),
+                why: "sha256 differs from the card's".into(),
+            });
+        }
+        let model = model_from_bytes(&card.config, SHIPPED_WEIGHTS.to_vec(), &origin.join(WEIGHTS), &Device::flex())?;
+        Ok(Self::new(card.config.kind.name(), model))
+    }
+
+    /// The card of the shipped model.
+    pub fn shipped_card() -> Result<ModelCard, PredictError> {
+        serde_json::from_str(SHIPPED_CARD)
+            .map_err(|e| PredictError::Format { path: Path::new(SHIPPED_MODEL_DIR).join(CARD), why: e.to_string() })
     }
 }
 
