@@ -131,7 +131,7 @@ fn an_untrained_model_predicts_constant_velocity_and_save_load_is_exact() {
         assert_eq!(predict_relative(&m, &samples, &device), predict_relative(&back, &samples, &device));
         // Weights of another architecture are refused with the file named.
         let other = if kind == ModelKind::Pishgu { ModelKind::Evolve } else { ModelKind::Pishgu };
-        let e = model_from_bytes(&ModelConfig::new(other), bytes, &path, &device).err().expect("mismatch refused");
+        let e = model_from_bytes(&ModelConfig::new(other), bytes, &path, &device).expect_err("mismatch refused");
         assert!(e.to_string().contains("m.bpk"), "{e}");
     }
     std::fs::remove_dir_all(dir).ok();
