@@ -1,0 +1,71 @@
+//! The shipped model as the MPC's predictor.
+
+use weave_control::{scenes, ConstantVelocity, Hdm, TrajectoryPredictor};
+use weave_predict::learned::LearnedPredictor;
+use weave_sim::{ScenarioSpec, Simulation, VehicleKind};
+
+fn peak(penetration: f64, duration: f64) -> ScenarioSpec {
+    let mut s = ScenarioSpec::from_toml(include_str!("../../../scenarios/basel_peak.toml")).unwrap();
+    s.fleet.penetration = penetration;
+    s.duration_s = duration;
+    s.warmup_s = 60.0;
+    s
+}
+
+#[test]
+fn the_shipped_model_loads_and_matches_its_card() {
+    let card = LearnedPredictor::shipped_card().unwrap();
+    assert_eq!(card.config.kind, weave_predict::model::ModelKind::Evolve);
+    assert!(card.val_rmse_m.is_finite() && card.val_rmse_m > 0.0);
+    assert!(!card.data_command.is_empty());
+    let p = LearnedPredictor::shipped().unwrap();
+    assert_eq!(p.name(), "evolve");
+}
+
+#[test]
+fn predictions_are_the_models_where_it_applies_and_constant_velocity_elsewhere() {
+    let mut sim = Simulation::new(peak(0.5, 20.0), 3);
+    let mut p = LearnedPredictor::shipped().unwrap();
+    let mut compared = 0;
+    let mut differ = 0;
+    for _ in 0..400 {
+        sim.step(&mut Hdm);
+        let view = sim.view();
+        let cavs: Vec<usize> =
+            (0..view.vehicles.len()).filter(|&s| view.vehicles[s].kind == VehicleKind::Cav).collect();
+        let sc = scenes(&view, &cavs);
+        let learned = p.predict(&view, &sc, 16, view.dt);
+        let cv = ConstantVelocity.predict(&view, &sc, 16, view.dt);
+        assert_eq!(learned.len(), sc.len());
+        for (i, s) in sc.iter().enumerate() {
+            assert_eq!(learned[i].len(), s.hvs.len());
+            for (a, b) in learned[i].iter().zip(&cv[i]) {
+                assert_eq!(a.len(), 16);
+                assert!(a.iter().flatten().all(|v| v.is_finite()));
+                compared += 1;
+                if (a[15][0] - b[15][0]).abs() > 1e-3 {
+                    differ += 1;
+                }
+                // Within a few metres of constant velocity after 3.2 s on a free-flowing road.
+                assert!((a[15][0] - b[15][0]).abs() < 30.0 && (a[15][1] - b[15][1]).abs() < 4.0);
+            }
+        }
+        // A horizon the model was not trained for is answered by constant velocity.
+        assert_eq!(p.predict(&view, &sc, 12, view.dt), ConstantVelocity.predict(&view, &sc, 12, view.dt));
+    }
+    assert!(compared > 1000, "{compared}");
+    assert!(differ * 2 > compared, "the model hardly departs from constant velocity: {differ}/{compared}");
+}
+
+#[test]
+fn mpc_with_the_learned_predictor_drives_the_peak_without_collisions() {
+    let predictor = Box::new(LearnedPredictor::shipped().unwrap());
+    let mut c = weave_control::build_with_predictor("mpc", weave_mpc::SolverKind::Structured, predictor).unwrap();
+    let mut sim = Simulation::new(peak(0.6, 20.0), 1);
+    sim.run(c.as_mut(), |_| {});
+    let m = sim.metrics(c.as_ref(), 1.0);
+    assert_eq!(m.collisions, 0);
+    let stat = |k: &str| c.stats().into_iter().find(|(n, _)| n == k).map(|(_, v)| v).unwrap();
+    assert!(stat("mpc_solves") > 1000.0);
+    assert!(stat("predictor_us_per_step_median") > 0.0);
+}
