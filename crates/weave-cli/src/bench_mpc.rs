@@ -43,6 +43,12 @@ pub struct BenchMpcArgs {
     /// and the agreement of the optima). The run itself uses structured unless clarabel is named.
     #[arg(long, default_value = "both")]
     pub qp_solver: String,
+    /// Relative tolerance of the structured solver on the set (its default 1e-10).
+    #[arg(long, default_value_t = 1e-10)]
+    pub structured_eps: f64,
+    /// Pruning margin of the structured solver's safety rows on the set [m] (its default 10).
+    #[arg(long, default_value_t = 10.0)]
+    pub structured_prune_margin: f64,
 }
 
 fn q(v: &mut [f64], p: f64) -> f64 {
@@ -70,6 +76,9 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
     // between problems (in-place updates, as in the loop).
     let (mut cl, mut st, mut tight) =
         (ClarabelSolver::default(), StructuredSolver::default(), ClarabelSolver::with_tolerance(1e-10));
+    st.settings.eps = a.structured_eps;
+    st.settings.prune_margin = a.structured_prune_margin;
+    let mut iters: Vec<f64> = Vec::new();
     let (mut tc, mut ts) = (Vec::new(), Vec::new());
     let mut worst_u_cl = 0.0f64;
     let (mut worst_obj, mut worst_u, mut worst_u_tight, mut verdicts, mut solved) =
@@ -85,8 +94,10 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
         let mut rb = None;
         if which != "clarabel" {
             let t = Instant::now();
-            rb = Some(st.solve(&qp));
+            let r = st.solve(&qp);
             ts.push(t.elapsed().as_secs_f64() * 1e6);
+            iters.push(f64::from(r.iterations));
+            rb = Some(r);
         }
         if let (Some(ra), Some(rb)) = (ra, rb) {
             if ra.status.is_usable() != rb.status.is_usable() {
@@ -118,6 +129,16 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
     };
     let mc = if tc.is_empty() { f64::NAN } else { report("clarabel", &mut tc) };
     let ms = if ts.is_empty() { f64::NAN } else { report("structured", &mut ts) };
+    if !iters.is_empty() {
+        let mean = iters.iter().sum::<f64>() / iters.len() as f64;
+        println!(
+            "structured iterations (tolerance {:.0e}): median {:.0}, p99 {:.0}, mean {mean:.1}; {} pruned-row re-solves",
+            a.structured_eps,
+            q(&mut iters.clone(), 0.5),
+            q(&mut iters, 0.99),
+            st.resolves
+        );
+    }
     if which == "both" {
         println!("ratio clarabel / structured (median): {:.1}x", mc / ms);
         println!(
