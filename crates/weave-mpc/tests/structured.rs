@@ -107,3 +107,35 @@ fn random_infeasible_problems_are_reported_infeasible() {
         assert_eq!(b.status, QpStatus::PrimalInfeasible, "problem {i}");
     }
 }
+
+#[test]
+fn pruning_and_slack_compaction_do_not_change_the_optimum() {
+    // Keeping every safety row, the default margin, and leaving every row out first (so that
+    // all active rows come back through the re-add check) must give the same optimum.
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let solver = |margin: f64| {
+        let mut s = StructuredSolver::default();
+        s.settings.prune_margin = margin;
+        s
+    };
+    let (mut all, mut default, mut none) = (solver(f64::INFINITY), solver(10.0), solver(f64::NEG_INFINITY));
+    let mut compared = 0;
+    for i in 0..30 {
+        let (qp, lay) = build(&random_problem(&mut rng));
+        let a = all.solve(&qp);
+        for (name, s) in [("default", &mut default), ("none kept", &mut none)] {
+            let b = s.solve(&qp);
+            assert_eq!(a.status.is_usable(), b.status.is_usable(), "problem {i} ({name})");
+            if a.status.is_usable() {
+                let rel = (a.objective - b.objective).abs() / (1.0 + a.objective.abs());
+                assert!(rel <= 1e-8, "problem {i} ({name}): objectives {} vs {}", a.objective, b.objective);
+                assert!(qp.max_violation(&b.x) <= 1e-6, "problem {i} ({name})");
+                let d = (0..2).map(|k| (a.x[lay.u(0, k)] - b.x[lay.u(0, k)]).abs()).fold(0.0, f64::max);
+                assert!(d <= 1e-5, "problem {i} ({name}): first input differs by {d}");
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared >= 40);
+    assert!(none.resolves > 0, "the re-add path was not exercised");
+}

@@ -213,7 +213,7 @@ impl StructuredSolver {
     }
 
     fn full_vector(p: &Parsed, z: &Point, n: usize) -> Vec<f64> {
-        let (h, k) = (p.h, p.k);
+        let (h, k, kf) = (p.h, p.k, p.k_full);
         let mut v = vec![0.0; n];
         for t in 1..=h {
             v[2 * (t - 1)] = z.u[t][0];
@@ -223,10 +223,12 @@ impl StructuredSolver {
             }
             let mut zeta = 0.0;
             for l in 0..k {
-                v[6 * h + (t - 1) * k + l] = z.iota[t * k + l];
+                if let Some(q) = p.qp_slack(t, l) {
+                    v[6 * h + (t - 1) * kf + q] = z.iota[t * k + l];
+                }
                 zeta += z.iota[t * k + l];
             }
-            v[6 * h + k * h + t - 1] = zeta;
+            v[6 * h + kf * h + t - 1] = zeta;
         }
         v
     }

@@ -256,11 +256,15 @@ impl Factor {
         Some(f)
     }
 
-    /// M^-1 v for the slacks of stage t.
-    fn minv(&self, t: usize, k: usize, v: &[f64]) -> Vec<f64> {
+    /// out = M^-1 v for the slacks of stage t.
+    fn minv(&self, t: usize, k: usize, v: &[f64], out: &mut [f64]) {
         let base = t * k;
-        let s: f64 = (0..k).map(|l| self.dinv[base + l] * v[l]).sum();
-        (0..k).map(|l| self.dinv[base + l] * v[l] - self.zc[t] * s * self.dinv[base + l]).collect()
+        let d = &self.dinv[base..base + k];
+        let s: f64 = d.iter().zip(v).map(|(d, v)| d * v).sum();
+        let zs = self.zc[t] * s;
+        for ((o, d), v) in out.iter_mut().zip(d).zip(v) {
+            *o = d * v - zs * d;
+        }
     }
 
     /// Solve for gradients (gu, gx, gi) (stage-indexed, 1..=P) and terminal residual r_e:
@@ -272,8 +276,7 @@ impl Factor {
         let mut gxe = vec![[0.0; 4]; h + 1];
         for t in 1..=h {
             let base = t * k;
-            let m = self.minv(t, k, &gi[base..base + k]);
-            mg[base..base + k].copy_from_slice(&m);
+            self.minv(t, k, &gi[base..base + k], &mut mg[base..base + k]);
             let mut g = gx[t];
             for l in 0..k {
                 for i in 0..4 {

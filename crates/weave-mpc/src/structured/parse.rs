@@ -52,6 +52,10 @@ pub(super) struct Parsed {
     /// Terminal equality e' x_P = term_rhs (e = 0 when there is none).
     pub term_e: [f64; 4],
     pub term_rhs: f64,
+    /// Slacks per stage in the QP itself (`k` counts the slacks kept, see [`Parsed::subset`]).
+    pub k_full: usize,
+    /// Per stage, the QP slack index of each kept slack (empty: the identity).
+    pub slack_of: Vec<Vec<usize>>,
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -208,45 +212,91 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
         rows.push(kind);
         rhs.push(qp.b[r]);
     }
-    Ok(Parsed { h, k, stages, rows, rhs, term_e, term_rhs })
+    Ok(Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full: k, slack_of: Vec::new() })
 }
 
 impl Parsed {
+    /// The QP slack index of slack `l` of stage `t`.
+    pub(super) fn qp_slack(&self, t: usize, l: usize) -> Option<usize> {
+        if self.slack_of.is_empty() {
+            Some(l)
+        } else {
+            self.slack_of[t].get(l).copied()
+        }
+    }
+
     /// The problem with only the inequality rows marked in `keep`. A safety row left out takes its
-    /// slack (held at zero) and the slack's sign row with it. Returns the problem and, for each
-    /// kept row, its index in `self.rows`.
+    /// slack (held at zero) and the slack's sign row with it, and the slacks that remain are
+    /// renumbered per stage (k becomes the largest number kept in a stage; shorter stages are
+    /// padded with slacks held at zero): most safety rows of an MPC QP are far from active, and
+    /// every pass over the slacks then costs only what the kept ones need. Returns the problem
+    /// and, for each kept row, its index in `self.rows`.
     pub(super) fn subset(&self, keep: &[bool]) -> (Parsed, Vec<usize>) {
-        let mut stages = self.stages.clone();
+        debug_assert!(self.slack_of.is_empty(), "subset of a full problem");
+        let (h, k) = (self.h, self.k);
+        let mut kept = vec![vec![false; k]; h + 1];
         for (r, row) in self.rows.iter().enumerate() {
             if let RowKind::Safety { t, k: l, .. } = *row {
-                stages[t].iota_fixed[l] = !keep[r];
+                kept[t][l] = keep[r];
+            }
+        }
+        // A slack without a safety row (none in the MPC QP) stays.
+        let mut has_row = vec![vec![false; k]; h + 1];
+        for row in &self.rows {
+            if let RowKind::Safety { t, k: l, .. } = *row {
+                has_row[t][l] = true;
+            }
+        }
+        let slack_of: Vec<Vec<usize>> =
+            (0..=h).map(|t| (0..k).filter(|&l| t > 0 && (kept[t][l] || !has_row[t][l])).collect()).collect();
+        let k_sub = slack_of.iter().map(Vec::len).max().unwrap_or(0).max(1);
+        let mut new_index = vec![vec![usize::MAX; k]; h + 1];
+        let mut stages = self.stages.clone();
+        for t in 0..=h {
+            let src = &self.stages[t];
+            let s = &mut stages[t];
+            s.iota_lin = vec![0.0; k_sub];
+            s.iota_diag = vec![0.0; k_sub];
+            s.iota_fixed = vec![true; k_sub];
+            s.rows.clear();
+            for (n, &l) in slack_of[t].iter().enumerate() {
+                new_index[t][l] = n;
+                s.iota_lin[n] = src.iota_lin[l];
+                s.iota_diag[n] = src.iota_diag[l];
+                s.iota_fixed[n] = src.iota_fixed[l];
             }
         }
         let mut rows = Vec::new();
         let mut rhs = Vec::new();
         let mut index = Vec::new();
-        for s in stages.iter_mut() {
-            s.rows.clear();
-        }
         for (r, row) in self.rows.iter().enumerate() {
-            let keep_row = match *row {
-                RowKind::Safety { .. } => keep[r],
-                RowKind::Iota { t, k: l, .. } => !stages[t].iota_fixed[l],
-                _ => true,
+            let (t, mapped) = match *row {
+                RowKind::U { t, .. } | RowKind::X { t, .. } => (t, Some(*row)),
+                RowKind::Safety { t, c, k: l, a } => {
+                    (t, keep[r].then(|| RowKind::Safety { t, c, k: new_index[t][l], a }))
+                }
+                RowKind::Iota { t, k: l, a } => {
+                    (t, (new_index[t][l] != usize::MAX).then(|| RowKind::Iota { t, k: new_index[t][l], a }))
+                }
             };
-            if keep_row {
-                let t = match *row {
-                    RowKind::U { t, .. }
-                    | RowKind::X { t, .. }
-                    | RowKind::Safety { t, .. }
-                    | RowKind::Iota { t, .. } => t,
-                };
+            if let Some(m) = mapped {
                 stages[t].rows.push(rows.len());
-                rows.push(*row);
+                rows.push(m);
                 rhs.push(self.rhs[r]);
                 index.push(r);
             }
         }
-        (Parsed { h: self.h, k: self.k, stages, rows, rhs, term_e: self.term_e, term_rhs: self.term_rhs }, index)
+        let sub = Parsed {
+            h,
+            k: k_sub,
+            stages,
+            rows,
+            rhs,
+            term_e: self.term_e,
+            term_rhs: self.term_rhs,
+            k_full: k,
+            slack_of,
+        };
+        (sub, index)
     }
 }
