@@ -59,6 +59,7 @@ pub struct StructuredSolver {
     pub resolves: u64,
 }
 
+#[derive(Clone)]
 struct Point {
     u: Vec<[f64; 2]>,
     x: Vec<[f64; 4]>,
@@ -310,7 +311,7 @@ impl StructuredSolver {
         let mut lam = vec![1.0; m];
         let mut nu = 0.0;
         let d_scale = 1.0 + p.rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let mut best: Option<(f64, Vec<f64>)> = None;
+        let mut best: Option<(f64, Point)> = None;
         for it in 0..self.settings.max_iter {
             let cz: Vec<f64> = (0..m).map(|r| row_value(p, r, &z.u, &z.x, &z.iota)).collect();
             let ri: Vec<f64> = (0..m).map(|r| cz[r] + s[r] - p.rhs[r]).collect();
@@ -335,14 +336,15 @@ impl StructuredSolver {
                 let objective = qp.objective(&full);
                 return QpSolution { status: QpStatus::Solved, x: full, objective, iterations: it };
             }
-            if best.as_ref().is_none_or(|b: &(f64, Vec<f64>)| score < b.0) {
-                best = Some((score, Self::full_vector(p, &z, qp.n)));
+            if best.as_ref().is_none_or(|b: &(f64, Point)| score < b.0) {
+                best = Some((score, z.clone()));
             }
             // Round-off can make the dual residual grow again once the gap is tiny; stop then,
             // and answer with the best iterate when it is within the reduced tolerance.
             let diverging = best.as_ref().is_some_and(|b| b.0 <= EPS_ALMOST && score > 1e3 * b.0);
             if diverging || it + 1 == self.settings.max_iter {
-                if let Some((b, x)) = best.take().filter(|b| b.0 <= EPS_ALMOST) {
+                if let Some((b, zb)) = best.take().filter(|b| b.0 <= EPS_ALMOST) {
+                    let x = Self::full_vector(p, &zb, qp.n);
                     let objective = qp.objective(&x);
                     let status = if b <= eps { QpStatus::Solved } else { QpStatus::AlmostSolved };
                     return QpSolution { status, x, objective, iterations: it };

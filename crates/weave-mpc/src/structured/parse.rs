@@ -73,7 +73,7 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
     if qp.n != 7 * h + k * h {
         return Err("variable count does not match the structure");
     }
-    let var = |j: usize| -> Var {
+    let var_of = |j: usize| -> Var {
         if j < 2 * h {
             Var::U(j / 2 + 1, j % 2)
         } else if j < 6 * h {
@@ -85,6 +85,9 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
             Var::Zeta(j - 6 * h - k * h + 1)
         }
     };
+    // One lookup per column instead of two divisions per matrix entry.
+    let table: Vec<Var> = (0..qp.n).map(var_of).collect();
+    let var = |j: usize| table[j];
     let mut stages =
         vec![
             Stage { iota_lin: vec![0.0; k], iota_diag: vec![0.0; k], iota_fixed: vec![false; k], ..Default::default() };
