@@ -69,3 +69,26 @@ fn mpc_with_the_learned_predictor_drives_the_peak_without_collisions() {
     assert!(stat("mpc_solves") > 1000.0);
     assert!(stat("predictor_us_per_step_median") > 0.0);
 }
+
+#[test]
+fn predictions_do_not_depend_on_the_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut p = LearnedPredictor::shipped().unwrap();
+            let mut s2 = Simulation::new(peak(0.5, 10.0), 5);
+            let mut last = Vec::new();
+            for _ in 0..330 {
+                s2.step(&mut Hdm);
+                let view = s2.view();
+                let cavs: Vec<usize> =
+                    (0..view.vehicles.len()).filter(|&s| view.vehicles[s].kind == VehicleKind::Cav).collect();
+                last = p.predict(&view, &scenes(&view, &cavs), 16, view.dt);
+            }
+            last
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(!a.is_empty());
+    assert_eq!(a, b);
+}
