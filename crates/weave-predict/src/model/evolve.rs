@@ -50,14 +50,20 @@ impl MatrixGru {
         }
     }
 
-    /// x, w: [N x F] (one row per column of W); returns the new w:
+    /// The input projections (W_x x + b, W_c x + b_c) of all steps at once; x: [..., F].
+    fn project_inputs<const D: usize>(&self, x: Tensor<D>) -> (Tensor<D>, Tensor<D>) {
+        (self.gates_x.forward(x.clone()), self.cand_x.forward(x))
+    }
+
+    /// One step from the projected input (gx [N x 2F], cx [N x F]) and w [N x F] (one row per
+    /// column of W); returns the new w:
     /// r, u = sigmoid(W_x x + U_w w + b), c = tanh(W_c x + U_c (r * w) + b_c),
     /// w' = w + u * (c - w).
-    fn forward(&self, x: Tensor<2>, w: Tensor<2>) -> Tensor<2> {
-        let g = sigmoid(self.gates_x.forward(x.clone()) + self.gates_w.forward(w.clone()));
+    fn step(&self, gx: Tensor<2>, cx: Tensor<2>, w: Tensor<2>) -> Tensor<2> {
+        let g = sigmoid(gx + self.gates_w.forward(w.clone()));
         let r = g.clone().narrow(1, 0, self.f);
         let u = g.narrow(1, self.f, self.f);
-        let c = tanh(self.cand_x.forward(x) + self.cand_w.forward(r * w.clone()));
+        let c = tanh(cx + self.cand_w.forward(r * w.clone()));
         w.clone() + u * (c - w)
     }
 }
@@ -87,11 +93,11 @@ impl EvolveGcn {
 
     /// feats [B, K, T, F], mask [B, K], adj [B, K, K] -> [B, K, T, H].
     ///
-    /// Everything that does not depend on W_t (the summaries of all steps, A_hat H_t) is
-    /// computed for all steps at once; the loop over the steps only runs the GRU and one
-    /// product (A_hat H_t) W_t.
+    /// Everything that does not depend on W_{t-1} (the summaries, the GRU's input projections,
+    /// A_hat H_t and the final products) is computed for all steps at once; the loop over the
+    /// steps only runs the GRU's recurrent part.
     pub fn forward(&self, feats: Tensor<4>, mask: Tensor<2>, adj: Tensor<3>) -> Tensor<4> {
-        let [b, k, t_in, f] = feats.dims();
+        let [b, _, t_in, f] = feats.dims();
         let (fh, hh) = (self.f, self.h);
         debug_assert_eq!(f, fh);
         // Summaries: masked softmax over the nodes of a learned score, per step.
@@ -99,20 +105,21 @@ impl EvolveGcn {
         let alpha = softmax(self.score.forward(feats.clone()) + neg, 1);
         let s: Tensor<3> = (alpha * feats.clone()).sum_dim(1).reshape([b, t_in, f]);
         let z: Tensor<4> = self.summary.forward(s).reshape([b, t_in, fh, hh]);
-        // A_hat H_t for all steps: [B, T, K, F].
+        // GRU inputs, one row per column of W: [B, T, H_g, F], projected for all steps at once.
+        let (gx_all, cx_all) = self.gru.project_inputs(z.swap_dims(2, 3));
+        let mut w: Tensor<2> = self.w0.val().swap_dims(0, 1).unsqueeze_dim::<3>(0).repeat_dim(0, b).reshape([b * hh, fh]);
+        let mut ws = Vec::with_capacity(t_in);
+        for t in 0..t_in {
+            let gx: Tensor<2> = gx_all.clone().narrow(1, t, 1).reshape([b * hh, 2 * fh]);
+            let cx: Tensor<2> = cx_all.clone().narrow(1, t, 1).reshape([b * hh, fh]);
+            w = self.gru.step(gx, cx, w);
+            ws.push(w.clone().reshape([b, hh, fh]));
+        }
+        // All W_t stacked: [B, T, F, H_g]; G_t = relu((A_hat H_t) W_t) in one batched product.
+        let w_all: Tensor<4> = Tensor::stack::<4>(ws, 1).swap_dims(2, 3);
         let a: Tensor<4> = adj.unsqueeze_dim::<4>(1).repeat_dim(1, t_in);
         let ah = a.matmul(feats.swap_dims(1, 2));
-        let mut w: Tensor<3> = self.w0.val().unsqueeze_dim::<3>(0).repeat_dim(0, b);
-        let mut outs = Vec::with_capacity(t_in);
-        for t in 0..t_in {
-            let zt: Tensor<3> = z.clone().narrow(1, t, 1).reshape([b, fh, hh]);
-            let x = zt.swap_dims(1, 2).reshape([b * hh, fh]);
-            let wc = w.swap_dims(1, 2).reshape([b * hh, fh]);
-            w = self.gru.forward(x, wc).reshape([b, hh, fh]).swap_dims(1, 2);
-            let aht: Tensor<3> = ah.clone().narrow(1, t, 1).reshape([b, k, f]);
-            outs.push(relu(aht.matmul(w.clone())));
-        }
-        Tensor::stack(outs, 2)
+        relu(ah.matmul(w_all)).swap_dims(1, 2)
     }
 }
 
