@@ -107,7 +107,8 @@ impl EvolveGcn {
         let z: Tensor<4> = self.summary.forward(s).reshape([b, t_in, fh, hh]);
         // GRU inputs, one row per column of W: [B, T, H_g, F], projected for all steps at once.
         let (gx_all, cx_all) = self.gru.project_inputs(z.swap_dims(2, 3));
-        let mut w: Tensor<2> = self.w0.val().swap_dims(0, 1).unsqueeze_dim::<3>(0).repeat_dim(0, b).reshape([b * hh, fh]);
+        let mut w: Tensor<2> =
+            self.w0.val().swap_dims(0, 1).unsqueeze_dim::<3>(0).repeat_dim(0, b).reshape([b * hh, fh]);
         let mut ws = Vec::with_capacity(t_in);
         for t in 0..t_in {
             let gx: Tensor<2> = gx_all.clone().narrow(1, t, 1).reshape([b * hh, 2 * fh]);
