@@ -33,6 +33,10 @@ use crate::qp::{QpProblem, QpSolution, QpSolver, QpStatus};
 /// Tolerance of an `AlmostSolved` answer at the iteration limit (like Clarabel's reduced accuracy).
 const EPS_ALMOST: f64 = 1e-6;
 
+/// Weight spread (largest over smallest inequality weight) from which the corrector step is
+/// refined once.
+const REFINE_SPREAD: f64 = 1e8;
+
 /// Settings of the structured solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StructuredSettings {
@@ -421,7 +425,11 @@ impl StructuredSolver {
                 (0..m).map(|r| (s[r] + a_aff * ds_a[r]) * (lam[r] + a_aff * dl_a[r])).sum::<f64>() / m as f64;
             let sigma = (mu_aff / mu).clamp(0.0, 1.0).powi(3);
             let rc: Vec<f64> = (0..m).map(|r| s[r] * lam[r] + ds_a[r] * dl_a[r] - sigma * mu).collect();
-            let Some((step, ds, dl)) = direction(&rc, true) else {
+            // Refinement only pays once the weights spread far apart (near the optimum, where the
+            // weights of the active rows grow without bound and dl loses digits).
+            let (wmin, wmax) = w.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+            let refine = wmax > REFINE_SPREAD * wmin.max(f64::MIN_POSITIVE);
+            let Some((step, ds, dl)) = direction(&rc, refine) else {
                 return Self::fail(qp, QpStatus::PrimalInfeasible, it);
             };
             let alpha = (0.99 * max_step(&s, &ds).min(max_step(&lam, &dl))).min(1.0);
