@@ -152,7 +152,7 @@ pub fn eval_cmd(a: EvalArgs) -> Result<()> {
         bail!("--split must be train, val or test, not `{}`", a.split);
     }
     let ds = read_split(&a.data, &a.split)?;
-    let device = burn_device();
+    let device = weave_predict::Device::flex();
     let mut rows = vec![("cv".to_string(), cv_errors(&ds).rmse())];
     for dir in &a.models {
         let (card, model) =
@@ -162,10 +162,6 @@ pub fn eval_cmd(a: EvalArgs) -> Result<()> {
     let md = write_table(&a.out, &rows, ds.header.dt_s)?;
     println!("{} split: {} samples\n{md}outputs in {}", a.split, ds.len(), a.out.display());
     Ok(())
-}
-
-fn burn_device() -> weave_predict::Device {
-    weave_predict::Device::flex()
 }
 
 /// The trajectory predictor of `weave simulate --predictor NAME` (`cv`, or `evolve`: the
@@ -238,8 +234,7 @@ pub fn bench_predictor(a: BenchPredictorArgs) -> Result<()> {
     while !sim.finished() {
         sim.step(&mut weave_control::Hdm);
         let view = sim.view();
-        let cavs: Vec<usize> =
-            (0..view.vehicles.len()).filter(|&s| view.vehicles[s].kind == weave_sim::VehicleKind::Cav).collect();
+        let cavs = weave_control::cav_slots(&view);
         let mut sc: Vec<_> = weave_control::scenes(&view, &cavs).into_iter().filter(|s| !s.hvs.is_empty()).collect();
         if sc.is_empty() {
             continue;

@@ -17,7 +17,7 @@ pub mod predictor;
 
 pub use hdm::Hdm;
 pub use mpc::{MpcController, MpcSettings};
-pub use predictor::{scenes, surrounding_hvs, ConstantVelocity, Scene, Trajectory, TrajectoryPredictor};
+pub use predictor::{cav_slots, scenes, surrounding_hvs, ConstantVelocity, Scene, Trajectory, TrajectoryPredictor};
 pub use weave_sim::{Command, Controller, WorldView};
 
 /// Names accepted by [`build`].

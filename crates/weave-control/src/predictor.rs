@@ -47,6 +47,12 @@ pub fn surrounding_hvs(view: &WorldView<'_>, slot: usize) -> Vec<usize> {
     out
 }
 
+/// Slots of the CAVs in `view.vehicles`, in slot order (the order the simulator hands them to
+/// a controller).
+pub fn cav_slots(view: &WorldView<'_>) -> Vec<usize> {
+    (0..view.vehicles.len()).filter(|&s| view.vehicles[s].kind == VehicleKind::Cav).collect()
+}
+
 /// The scenes of the given CAVs (in that order).
 pub fn scenes(view: &WorldView<'_>, cavs: &[usize]) -> Vec<Scene> {
     cavs.iter().map(|&ego| Scene { ego, hvs: surrounding_hvs(view, ego) }).collect()

@@ -24,7 +24,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use weave_control::scenes;
+use weave_control::{cav_slots, scenes};
 use weave_sim::{ScenarioSpec, Simulation};
 
 use crate::error::PredictError;
@@ -248,7 +248,6 @@ pub fn scenario_samples(cfg: &DatasetConfig, d: &ScenarioDraw) -> Result<Vec<f32
     let mut sim = Simulation::new(spec, d.seed);
     let mut tracks = Tracks::complete();
     let mut data = Vec::new();
-    let mut n = 0;
     tracks.observe(&sim.view());
     while !sim.finished() {
         sim.step(controller.as_mut());
@@ -258,16 +257,9 @@ pub fn scenario_samples(cfg: &DatasetConfig, d: &ScenarioDraw) -> Result<Vec<f32
         if view.time < 0.0 || k % cfg.sample_every != 0 || k + T_OUT as u64 > total {
             continue;
         }
-        let cavs: Vec<usize> = view
-            .vehicles
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| v.kind == weave_sim::VehicleKind::Cav)
-            .map(|(s, _)| s)
-            .collect();
+        let cavs = cav_slots(&view);
         for sc in scenes(&view, &cavs).into_iter().filter(|sc| !sc.hvs.is_empty()) {
             data.extend(scene_sample(&view, &tracks, &sc));
-            n += 1;
         }
     }
     // The targets, from the complete tracks.
@@ -277,7 +269,6 @@ pub fn scenario_samples(cfg: &DatasetConfig, d: &ScenarioDraw) -> Result<Vec<f32
             set_future(rec, k, &tracks.future(id, m.step));
         }
     }
-    debug_assert_eq!(n * SAMPLE_LEN, data.len());
     // A sample none of whose nodes stays on the road for a step carries no target.
     let mut kept = Vec::with_capacity(data.len());
     for rec in data.chunks_exact(SAMPLE_LEN) {

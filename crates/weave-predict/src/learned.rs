@@ -17,7 +17,7 @@ use crate::eval::predict_relative;
 use crate::features::{Sample, K, T_OUT};
 use crate::model::TrajectoryModel;
 use crate::scene::scene_sample;
-use crate::store::{load_model, model_from_bytes, sha256_hex, ModelCard, CARD, WEIGHTS};
+use crate::store::{load_model, model_from_card, ModelCard, CARD};
 use crate::tracks::Tracks;
 
 /// Step length the models are trained for [s].
@@ -50,17 +50,12 @@ impl LearnedPredictor {
     /// The shipped default model: `models/evolve` of the source tree, compiled into the binary
     /// (56 KB), so that it loads without any file or download; checked against its card's sha256.
     pub fn shipped() -> Result<Self, PredictError> {
-        let origin = Path::new(SHIPPED_MODEL_DIR);
-        let card: ModelCard = serde_json::from_str(SHIPPED_CARD)
-            .map_err(|e| PredictError::Format { path: origin.join(CARD), why: e.to_string() })?;
-        let sha = sha256_hex(SHIPPED_WEIGHTS);
-        if sha != card.sha256 {
-            return Err(PredictError::Record {
-                path: origin.join(WEIGHTS),
-                why: "sha256 differs from the card's".into(),
-            });
-        }
-        let model = model_from_bytes(&card.config, SHIPPED_WEIGHTS.to_vec(), &origin.join(WEIGHTS), &Device::flex())?;
+        let (card, model) = model_from_card(
+            SHIPPED_CARD.as_bytes(),
+            SHIPPED_WEIGHTS.to_vec(),
+            Path::new(SHIPPED_MODEL_DIR),
+            &Device::flex(),
+        )?;
         Ok(Self::new(card.config.kind.name(), model))
     }
 
@@ -78,10 +73,11 @@ impl TrajectoryPredictor for LearnedPredictor {
 
     fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {
         self.tracks.observe(view);
-        let mut out: Vec<Vec<Trajectory>> = ConstantVelocity.predict(view, scenes, horizon, dt);
         if horizon != T_OUT || (dt - MODEL_DT).abs() > 1e-9 {
-            return out;
+            return ConstantVelocity.predict(view, scenes, horizon, dt);
         }
+        // Every HV of every scene gets the model's prediction; scenes without HVs stay empty.
+        let mut out: Vec<Vec<Trajectory>> = scenes.iter().map(|sc| vec![Vec::new(); sc.hvs.len()]).collect();
         let with_hvs: Vec<usize> = (0..scenes.len()).filter(|&i| !scenes[i].hvs.is_empty()).collect();
         if with_hvs.is_empty() {
             return out;

@@ -62,17 +62,25 @@ pub fn model_from_bytes(
 
 /// Load a model folder (card + weights), checking the weights against the card's sha256.
 pub fn load_model(dir: &Path, device: &Device) -> Result<(ModelCard, TrajectoryModel), PredictError> {
-    let card_path = dir.join(CARD);
-    let text = read(&card_path)?;
-    let card: ModelCard = serde_json::from_slice(&text)
-        .map_err(|e| PredictError::Format { path: card_path.clone(), why: e.to_string() })?;
+    model_from_card(&read(&dir.join(CARD))?, read(&dir.join(WEIGHTS))?, dir, device)
+}
+
+/// A model from the contents of a model folder's card and weights (`dir` names them in errors),
+/// the weights checked against the card's sha256.
+pub fn model_from_card(
+    card: &[u8],
+    weights: Vec<u8>,
+    dir: &Path,
+    device: &Device,
+) -> Result<(ModelCard, TrajectoryModel), PredictError> {
+    let card: ModelCard =
+        serde_json::from_slice(card).map_err(|e| PredictError::Format { path: dir.join(CARD), why: e.to_string() })?;
     let wpath = dir.join(WEIGHTS);
-    let bytes = read(&wpath)?;
-    let sha = sha256_hex(&bytes);
+    let sha = sha256_hex(&weights);
     if sha != card.sha256 {
         return Err(PredictError::Record { path: wpath, why: format!("sha256 {sha} differs from the card's") });
     }
-    let model = model_from_bytes(&card.config, bytes, &wpath, device)?;
+    let model = model_from_bytes(&card.config, weights, &wpath, device)?;
     Ok((card, model))
 }
 

@@ -1,8 +1,8 @@
 //! The shipped model as the MPC's predictor.
 
-use weave_control::{scenes, ConstantVelocity, Hdm, TrajectoryPredictor};
+use weave_control::{cav_slots, scenes, ConstantVelocity, Hdm, TrajectoryPredictor};
 use weave_predict::learned::LearnedPredictor;
-use weave_sim::{ScenarioSpec, Simulation, VehicleKind};
+use weave_sim::{ScenarioSpec, Simulation};
 
 fn peak(penetration: f64, duration: f64) -> ScenarioSpec {
     let mut s = ScenarioSpec::from_toml(include_str!("../../../scenarios/basel_peak.toml")).unwrap();
@@ -31,8 +31,7 @@ fn predictions_are_the_models_where_it_applies_and_constant_velocity_elsewhere()
     for _ in 0..400 {
         sim.step(&mut Hdm);
         let view = sim.view();
-        let cavs: Vec<usize> =
-            (0..view.vehicles.len()).filter(|&s| view.vehicles[s].kind == VehicleKind::Cav).collect();
+        let cavs = cav_slots(&view);
         let sc = scenes(&view, &cavs);
         let learned = p.predict(&view, &sc, 16, view.dt);
         let cv = ConstantVelocity.predict(&view, &sc, 16, view.dt);
@@ -81,8 +80,7 @@ fn predictions_do_not_depend_on_the_thread_count() {
             for _ in 0..330 {
                 s2.step(&mut Hdm);
                 let view = s2.view();
-                let cavs: Vec<usize> =
-                    (0..view.vehicles.len()).filter(|&s| view.vehicles[s].kind == VehicleKind::Cav).collect();
+                let cavs = cav_slots(&view);
                 last = p.predict(&view, &scenes(&view, &cavs), 16, view.dt);
             }
             last

@@ -241,19 +241,31 @@ impl Factor {
                 p1 = std::array::from_fn(|i| a[i] + b[i]);
             }
         }
+        let (du1, dx1) = f.rollout(p, &k1);
+        let x = dx1[h];
+        (f.du1, f.dx1) = (du1, dx1);
+        f.et_dx1 = (0..4).map(|i| p.term_e[i] * x[i]).sum();
+        Some(f)
+    }
+
+    /// The closed-loop forward pass u_t = -K_t x_{t-1} - k_t, x_t = A x_{t-1} + B u_t from
+    /// x_0 = 0, for feed-forward terms `kff` (stage-indexed).
+    fn rollout(&self, p: &Parsed, kff: &[[f64; 2]]) -> (Vec<[f64; 2]>, Vec<[f64; 4]>) {
+        let h = p.h;
+        let mut du = vec![[0.0; 2]; h + 1];
+        let mut dx = vec![[0.0; 4]; h + 1];
         let mut x = [0.0; 4];
         for t in 1..=h {
             let s = &p.stages[t];
-            let gk = kv(&f.gain[t], &x);
-            let u = [-gk[0] - k1[t][0], -gk[1] - k1[t][1]];
+            let gk = kv(&self.gain[t], &x);
+            let u = [-gk[0] - kff[t][0], -gk[1] - kff[t][1]];
             let ax = mv4(&s.a, &x);
             let bu = bv(&s.b, &u);
             x = std::array::from_fn(|i| ax[i] + bu[i]);
-            f.du1[t] = u;
-            f.dx1[t] = x;
+            du[t] = u;
+            dx[t] = x;
         }
-        f.et_dx1 = (0..4).map(|i| p.term_e[i] * x[i]).sum();
-        Some(f)
+        (du, dx)
     }
 
     /// out = M^-1 v for the slacks of stage t.
@@ -301,19 +313,8 @@ impl Factor {
                 pv = std::array::from_fn(|i| gxe[t - 1][i] + a[i] + b[i]);
             }
         }
-        let mut du = vec![[0.0; 2]; h + 1];
-        let mut dx = vec![[0.0; 4]; h + 1];
-        let mut x = [0.0; 4];
-        for t in 1..=h {
-            let s = &p.stages[t];
-            let gk = kv(&self.gain[t], &x);
-            let u = [-gk[0] - kk[t][0], -gk[1] - kk[t][1]];
-            let ax = mv4(&s.a, &x);
-            let bu = bv(&s.b, &u);
-            x = std::array::from_fn(|i| ax[i] + bu[i]);
-            du[t] = u;
-            dx[t] = x;
-        }
+        let (mut du, mut dx) = self.rollout(p, &kk);
+        let x = dx[h];
         let has_terminal = p.term_e.iter().any(|&e| e != 0.0);
         let mut nu = 0.0;
         if has_terminal {
