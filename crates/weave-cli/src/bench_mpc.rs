@@ -43,8 +43,8 @@ pub struct BenchMpcArgs {
     /// and the agreement of the optima). The run itself uses structured unless clarabel is named.
     #[arg(long, default_value = "both")]
     pub qp_solver: String,
-    /// Relative tolerance of the structured solver on the set (its default 1e-10).
-    #[arg(long, default_value_t = 1e-10)]
+    /// Relative tolerance of the structured solver on the set (its default 1e-11).
+    #[arg(long, default_value_t = 1e-11)]
     pub structured_eps: f64,
     /// Pruning margin of the structured solver's safety rows on the set [m] (its default 10).
     #[arg(long, default_value_t = 10.0)]

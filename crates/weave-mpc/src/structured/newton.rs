@@ -50,7 +50,9 @@ fn inv2(m: &M2) -> Option<M2> {
     Some([[m[1][1] / det, -m[0][1] / det], [-m[1][0] / det, m[0][0] / det]])
 }
 
-/// The factorised Newton matrix for one set of weights.
+/// The factorised Newton matrix for one set of weights. Its buffers are kept between
+/// factorisations (one object per solver), so that an iteration allocates nothing.
+#[derive(Clone, Debug, Default)]
 pub(super) struct Factor {
     huu: Vec<M2>,
     dinv: Vec<f64>,
@@ -65,49 +67,94 @@ pub(super) struct Factor {
     du1: Vec<[f64; 2]>,
     dx1: Vec<[f64; 4]>,
     et_dx1: f64,
+    /// Per-slack scratch of one stage: safety-row weight, slack coefficient, x-row, sign-row
+    /// weight, and whether the slack's safety row was seen.
+    ws: Vec<f64>,
+    wa: Vec<f64>,
+    gk: Vec<[f64; 4]>,
+    wb: Vec<f64>,
+    seen: Vec<bool>,
+    k1: Vec<[f64; 2]>,
 }
 
-/// A Newton direction.
+/// A Newton direction, with the scratch its solve needs.
+#[derive(Clone, Debug, Default)]
 pub(super) struct Step {
     pub du: Vec<[f64; 2]>,
     pub dx: Vec<[f64; 4]>,
     pub di: Vec<f64>,
     /// New terminal multiplier.
     pub nu: f64,
+    mg: Vec<f64>,
+    gxe: Vec<[f64; 4]>,
+    kk: Vec<[f64; 2]>,
+}
+
+fn reset<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
+    v.clear();
+    v.resize(n, value);
+}
+
+impl Step {
+    pub(super) fn resize(&mut self, h: usize, k: usize) {
+        reset(&mut self.du, h + 1, [0.0; 2]);
+        reset(&mut self.dx, h + 1, [0.0; 4]);
+        reset(&mut self.di, (h + 1) * k, 0.0);
+        reset(&mut self.mg, (h + 1) * k, 0.0);
+        reset(&mut self.gxe, h + 1, [0.0; 4]);
+        reset(&mut self.kk, h + 1, [0.0; 2]);
+        self.nu = 0.0;
+    }
+}
+
+/// The closed-loop forward pass u_t = -K_t x_{t-1} - k_t, x_t = A x_{t-1} + B u_t from x_0 = 0,
+/// for feed-forward terms `kff` (stage-indexed).
+fn rollout(p: &Parsed, gain: &[[[f64; 4]; 2]], kff: &[[f64; 2]], du: &mut [[f64; 2]], dx: &mut [[f64; 4]]) {
+    let mut x = [0.0; 4];
+    for t in 1..=p.h {
+        let s = &p.stages[t];
+        let gk = kv(&gain[t], &x);
+        let u = [-gk[0] - kff[t][0], -gk[1] - kff[t][1]];
+        let ax = mv4(&s.a, &x);
+        let bu = bv(&s.b, &u);
+        x = std::array::from_fn(|i| ax[i] + bu[i]);
+        du[t] = u;
+        dx[t] = x;
+    }
 }
 
 impl Factor {
-    /// Factorise for inequality weights `w` (one per row).
-    pub(super) fn new(p: &Parsed, w: &[f64]) -> Option<Factor> {
+    /// Factorise for inequality weights `w` (one per row); false when the matrix is singular.
+    pub(super) fn factor(&mut self, p: &Parsed, w: &[f64]) -> bool {
         let (h, k) = (p.h, p.k);
-        let mut f = Factor {
-            huu: vec![[[0.0; 2]; 2]; h + 1],
-            dinv: vec![0.0; (h + 1) * k],
-            zc: vec![0.0; h + 1],
-            y: vec![[0.0; 4]; (h + 1) * k],
-            ginv: vec![[[0.0; 2]; 2]; h + 1],
-            gain: vec![[[0.0; 4]; 2]; h + 1],
-            acl: vec![[[0.0; 4]; 4]; h + 1],
-            pb: vec![[[0.0; 2]; 4]; h + 1],
-            hx_eff: vec![[[0.0; 4]; 4]; h + 1],
-            du1: vec![[0.0; 2]; h + 1],
-            dx1: vec![[0.0; 4]; h + 1],
-            et_dx1: 0.0,
-        };
+        let f = self;
+        reset(&mut f.huu, h + 1, [[0.0; 2]; 2]);
+        reset(&mut f.dinv, (h + 1) * k, 0.0);
+        reset(&mut f.zc, h + 1, 0.0);
+        reset(&mut f.y, (h + 1) * k, [0.0; 4]);
+        reset(&mut f.ginv, h + 1, [[0.0; 2]; 2]);
+        reset(&mut f.gain, h + 1, [[0.0; 4]; 2]);
+        reset(&mut f.acl, h + 1, [[0.0; 4]; 4]);
+        reset(&mut f.pb, h + 1, [[0.0; 2]; 4]);
+        reset(&mut f.hx_eff, h + 1, [[0.0; 4]; 4]);
+        reset(&mut f.du1, h + 1, [0.0; 2]);
+        reset(&mut f.dx1, h + 1, [0.0; 4]);
+        reset(&mut f.ws, k, 0.0);
+        reset(&mut f.wa, k, 0.0);
+        reset(&mut f.gk, k, [0.0; 4]);
+        reset(&mut f.wb, k, 0.0);
+        reset(&mut f.seen, k, false);
+        reset(&mut f.k1, h + 1, [0.0; 2]);
+        f.et_dx1 = 0.0;
         // Per slack: the weight, coefficient and x-row of its safety row, and the weight of its
         // sign rows (each slack sits in one safety row in the MPC QP; more are rejected).
-        let mut ws = vec![0.0f64; k];
-        let mut wa = vec![0.0f64; k];
-        let mut gk = vec![[0.0f64; 4]; k];
-        let mut wb = vec![0.0f64; k];
-        let mut seen = vec![false; k];
         for t in 1..=h {
             let s = &p.stages[t];
             let mut huu = [[s.r_diag[0], 0.0], [0.0, s.r_diag[1]]];
             let mut hxx: M4 = std::array::from_fn(|i| std::array::from_fn(|j| if i == j { s.q_diag[i] } else { 0.0 }));
-            wb.copy_from_slice(&s.iota_diag);
-            seen.iter_mut().for_each(|v| *v = false);
-            ws.iter_mut().for_each(|v| *v = 0.0);
+            f.wb.copy_from_slice(&s.iota_diag);
+            f.seen.iter_mut().for_each(|v| *v = false);
+            f.ws.iter_mut().for_each(|v| *v = 0.0);
             for &r in &s.rows {
                 let wr = w[r];
                 match p.rows[r] {
@@ -126,15 +173,15 @@ impl Factor {
                         }
                     }
                     RowKind::Safety { c, k: l, a, .. } => {
-                        if seen[l] {
-                            return None;
+                        if f.seen[l] {
+                            return false;
                         }
-                        seen[l] = true;
-                        ws[l] = wr;
-                        wa[l] = a;
-                        gk[l] = c;
+                        f.seen[l] = true;
+                        f.ws[l] = wr;
+                        f.wa[l] = a;
+                        f.gk[l] = c;
                     }
-                    RowKind::Iota { k: l, a, .. } => wb[l] += wr * a * a,
+                    RowKind::Iota { k: l, a, .. } => f.wb[l] += wr * a * a,
                 }
             }
             let base = t * k;
@@ -146,9 +193,9 @@ impl Factor {
                     f.dinv[base + l] = 0.0;
                     continue;
                 }
-                let d = ws[l] * wa[l] * wa[l] + wb[l];
+                let d = f.ws[l] * f.wa[l] * f.wa[l] + f.wb[l];
                 if d.is_nan() || d <= 0.0 {
-                    return None;
+                    return false;
                 }
                 let dinv = 1.0 / d;
                 f.dinv[base + l] = dinv;
@@ -156,12 +203,13 @@ impl Factor {
                 // Safety row after eliminating its slack against the slack's own diagonal:
                 // w_s g g' - (w_s a g)(w_s a g)' / d = w_s (d - w_s a^2) / d g g', with
                 // d - w_s a^2 = w_b written out, so that no two large terms cancel.
-                let kappa = ws[l] * wb[l] * dinv;
-                let ratio = ws[l] * wa[l] * dinv;
+                let kappa = f.ws[l] * f.wb[l] * dinv;
+                let ratio = f.ws[l] * f.wa[l] * dinv;
+                let g = f.gk[l];
                 for i in 0..4 {
-                    v[i] += ratio * gk[l][i];
+                    v[i] += ratio * g[i];
                     for j in 0..4 {
-                        hxx[i][j] += kappa * gk[l][i] * gk[l][j];
+                        hxx[i][j] += kappa * g[i] * g[j];
                     }
                 }
             }
@@ -175,9 +223,10 @@ impl Factor {
                 }
             }
             for l in 0..k {
-                let ratio = ws[l] * wa[l] * f.dinv[base + l];
                 let dl = f.dinv[base + l];
-                f.y[base + l] = std::array::from_fn(|i| ratio * gk[l][i] - zc * v[i] * dl);
+                let ratio = f.ws[l] * f.wa[l] * dl;
+                let g = f.gk[l];
+                f.y[base + l] = std::array::from_fn(|i| ratio * g[i] - zc * v[i] * dl);
             }
             f.huu[t] = huu;
             f.hx_eff[t] = hxx;
@@ -194,7 +243,7 @@ impl Factor {
                     g[i][j] += (0..4).map(|l| s.b[l][i] * pb[l][j]).sum::<f64>();
                 }
             }
-            let ginv = inv2(&g)?;
+            let Some(ginv) = inv2(&g) else { return false };
             // K = G^-1 (P B)' A.
             let pba: [[f64; 4]; 2] =
                 std::array::from_fn(|i| std::array::from_fn(|j| (0..4).map(|l| pb[l][i] * s.a[l][j]).sum()));
@@ -227,45 +276,25 @@ impl Factor {
             }
         }
         // Response to a unit terminal multiplier.
-        let mut p1 = p.term_e;
-        let mut k1 = vec![[0.0; 2]; h + 1];
-        for t in (1..=h).rev() {
-            let s = &p.stages[t];
-            let kk = m2v(&f.ginv[t], &btv(&s.b, &p1));
-            k1[t] = kk;
-            if t > 1 {
-                let a = ktv(&f.gain[t], &m2v(&f.huu[t], &kk));
-                let pbk = bv(&f.pb[t], &kk);
-                let v: [f64; 4] = std::array::from_fn(|i| p1[i] - pbk[i]);
-                let b = mtv4(&f.acl[t], &v);
-                p1 = std::array::from_fn(|i| a[i] + b[i]);
+        if p.term_e.iter().any(|&e| e != 0.0) {
+            let mut p1 = p.term_e;
+            for t in (1..=h).rev() {
+                let s = &p.stages[t];
+                let kk = m2v(&f.ginv[t], &btv(&s.b, &p1));
+                f.k1[t] = kk;
+                if t > 1 {
+                    let a = ktv(&f.gain[t], &m2v(&f.huu[t], &kk));
+                    let pbk = bv(&f.pb[t], &kk);
+                    let v: [f64; 4] = std::array::from_fn(|i| p1[i] - pbk[i]);
+                    let b = mtv4(&f.acl[t], &v);
+                    p1 = std::array::from_fn(|i| a[i] + b[i]);
+                }
             }
+            rollout(p, &f.gain, &f.k1, &mut f.du1, &mut f.dx1);
+            let x = f.dx1[h];
+            f.et_dx1 = (0..4).map(|i| p.term_e[i] * x[i]).sum();
         }
-        let (du1, dx1) = f.rollout(p, &k1);
-        let x = dx1[h];
-        (f.du1, f.dx1) = (du1, dx1);
-        f.et_dx1 = (0..4).map(|i| p.term_e[i] * x[i]).sum();
-        Some(f)
-    }
-
-    /// The closed-loop forward pass u_t = -K_t x_{t-1} - k_t, x_t = A x_{t-1} + B u_t from
-    /// x_0 = 0, for feed-forward terms `kff` (stage-indexed).
-    fn rollout(&self, p: &Parsed, kff: &[[f64; 2]]) -> (Vec<[f64; 2]>, Vec<[f64; 4]>) {
-        let h = p.h;
-        let mut du = vec![[0.0; 2]; h + 1];
-        let mut dx = vec![[0.0; 4]; h + 1];
-        let mut x = [0.0; 4];
-        for t in 1..=h {
-            let s = &p.stages[t];
-            let gk = kv(&self.gain[t], &x);
-            let u = [-gk[0] - kff[t][0], -gk[1] - kff[t][1]];
-            let ax = mv4(&s.a, &x);
-            let bu = bv(&s.b, &u);
-            x = std::array::from_fn(|i| ax[i] + bu[i]);
-            du[t] = u;
-            dx[t] = x;
-        }
-        (du, dx)
+        true
     }
 
     /// out = M^-1 v for the slacks of stage t.
@@ -281,65 +310,72 @@ impl Factor {
 
     /// Solve for gradients (gu, gx, gi) (stage-indexed, 1..=P) and terminal residual r_e:
     /// minimise the quadratic model subject to the linearised dynamics and e' dx_P = -r_e.
-    /// Returns None when the terminal constraint cannot be met.
-    pub(super) fn solve(&self, p: &Parsed, gu: &[[f64; 2]], gx: &[[f64; 4]], gi: &[f64], r_e: f64) -> Option<Step> {
+    /// The direction goes into `out` (sized by [`Step::resize`]); false when the terminal
+    /// constraint cannot be met.
+    pub(super) fn solve(
+        &self,
+        p: &Parsed,
+        gu: &[[f64; 2]],
+        gx: &[[f64; 4]],
+        gi: &[f64],
+        r_e: f64,
+        out: &mut Step,
+    ) -> bool {
         let (h, k) = (p.h, p.k);
-        let mut mg = vec![0.0; (h + 1) * k];
-        let mut gxe = vec![[0.0; 4]; h + 1];
         for t in 1..=h {
             let base = t * k;
-            self.minv(t, k, &gi[base..base + k], &mut mg[base..base + k]);
+            self.minv(t, k, &gi[base..base + k], &mut out.mg[base..base + k]);
             let mut g = gx[t];
             for l in 0..k {
                 for i in 0..4 {
                     g[i] -= self.y[base + l][i] * gi[base + l];
                 }
             }
-            gxe[t] = g;
+            out.gxe[t] = g;
         }
-        let mut pv = gxe[h];
-        let mut kk = vec![[0.0; 2]; h + 1];
+        let mut pv = out.gxe[h];
         for t in (1..=h).rev() {
             let s = &p.stages[t];
             let btp = btv(&s.b, &pv);
             let kt = m2v(&self.ginv[t], &[btp[0] + gu[t][0], btp[1] + gu[t][1]]);
-            kk[t] = kt;
+            out.kk[t] = kt;
             if t > 1 {
                 let hk = m2v(&self.huu[t], &kt);
                 let a = ktv(&self.gain[t], &[hk[0] - gu[t][0], hk[1] - gu[t][1]]);
                 let pbk = bv(&self.pb[t], &kt);
                 let v: [f64; 4] = std::array::from_fn(|i| pv[i] - pbk[i]);
                 let b = mtv4(&self.acl[t], &v);
-                pv = std::array::from_fn(|i| gxe[t - 1][i] + a[i] + b[i]);
+                pv = std::array::from_fn(|i| out.gxe[t - 1][i] + a[i] + b[i]);
             }
         }
-        let (mut du, mut dx) = self.rollout(p, &kk);
-        let x = dx[h];
+        rollout(p, &self.gain, &out.kk, &mut out.du, &mut out.dx);
+        let x = out.dx[h];
         let has_terminal = p.term_e.iter().any(|&e| e != 0.0);
         let mut nu = 0.0;
         if has_terminal {
             let miss = -r_e - (0..4).map(|i| p.term_e[i] * x[i]).sum::<f64>();
             if self.et_dx1.abs() < 1e-12 {
                 if miss.abs() > 1e-9 {
-                    return None;
+                    return false;
                 }
             } else {
                 nu = miss / self.et_dx1;
             }
         }
-        let mut di = vec![0.0; (h + 1) * k];
         for t in 1..=h {
             for i in 0..2 {
-                du[t][i] += nu * self.du1[t][i];
+                out.du[t][i] += nu * self.du1[t][i];
             }
             for i in 0..4 {
-                dx[t][i] += nu * self.dx1[t][i];
+                out.dx[t][i] += nu * self.dx1[t][i];
             }
             let base = t * k;
             for l in 0..k {
-                di[base + l] = -(mg[base + l] + (0..4).map(|i| self.y[base + l][i] * dx[t][i]).sum::<f64>());
+                out.di[base + l] =
+                    -(out.mg[base + l] + (0..4).map(|i| self.y[base + l][i] * out.dx[t][i]).sum::<f64>());
             }
         }
-        Some(Step { du, dx, di, nu })
+        out.nu = nu;
+        true
     }
 }

@@ -113,30 +113,37 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
         }
     }
     let m = qp.m();
-    // Rows in compressed form (counting sort by row): one allocation instead of one per row.
+    // Rows in compressed form. The MPC builder writes its entries row by row, so the triplets
+    // are normally sorted already and are read in place; otherwise a sorted copy is made.
+    let sorted_copy;
+    let a: &[(usize, usize, f64)] = if qp.a.windows(2).all(|w| w[0].0 <= w[1].0) {
+        &qp.a
+    } else {
+        let mut c = qp.a.clone();
+        c.sort_by_key(|e| e.0);
+        sorted_copy = c;
+        &sorted_copy
+    };
+    if a.last().is_some_and(|e| e.0 >= m) {
+        return Err("matrix entry beyond the last row");
+    }
     let mut start = vec![0usize; m + 1];
-    for &(i, _, _) in &qp.a {
+    for &(i, _, _) in a {
         start[i + 1] += 1;
     }
     for i in 0..m {
         start[i + 1] += start[i];
     }
-    let mut fill = start.clone();
-    let mut flat = vec![(Var::Zeta(0), 0.0); qp.a.len()];
-    for &(i, j, v) in &qp.a {
-        flat[fill[i]] = (var(j), v);
-        fill[i] += 1;
-    }
-    let row = |r: usize| &flat[start[r]..start[r + 1]];
+    let row = |r: usize| a[start[r]..start[r + 1]].iter().map(|&(_, j, v)| (var(j), v));
     let mut term_e = [0.0; 4];
     let mut term_rhs = 0.0;
     let mut dyn_seen = vec![[false; 4]; h + 1];
     for r in 0..qp.m_eq {
         let entries = row(r);
-        let has_u = entries.iter().find_map(|(v, _)| if let Var::U(t, _) = v { Some(*t) } else { None });
-        let has_zeta = entries.iter().find_map(|(v, _)| if let Var::Zeta(t) = v { Some(*t) } else { None });
+        let has_u = entries.clone().find_map(|(v, _)| if let Var::U(t, _) = v { Some(t) } else { None });
+        let has_zeta = entries.clone().find_map(|(v, _)| if let Var::Zeta(t) = v { Some(t) } else { None });
         if let Some(t) = has_zeta {
-            let ok = entries.iter().all(|&(v, c)| match v {
+            let ok = entries.clone().all(|(v, c)| match v {
                 Var::Zeta(s) => s == t && (c - 1.0).abs() < 1e-12,
                 Var::Iota(s, _) => s == t && (c + 1.0).abs() < 1e-12,
                 _ => false,
@@ -147,8 +154,8 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
             }
         } else if let Some(t) = has_u {
             let own: Vec<(usize, f64)> = entries
-                .iter()
-                .filter_map(|&(v, c)| if let Var::X(s, i) = v { (s == t).then_some((i, c)) } else { None })
+                .clone()
+                .filter_map(|(v, c)| if let Var::X(s, i) = v { (s == t).then_some((i, c)) } else { None })
                 .collect();
             let [(i, one)] = own[..] else { return Err("dynamics row without a single new state") };
             if (one - 1.0).abs() > 1e-12 || dyn_seen[t][i] {
@@ -156,7 +163,7 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
             }
             dyn_seen[t][i] = true;
             let s = &mut stages[t];
-            for &(v, c) in entries {
+            for (v, c) in entries {
                 match v {
                     Var::U(s2, l) if s2 == t => s.b[i][l] -= c,
                     Var::X(s2, l) if s2 + 1 == t => s.a[i][l] -= c,
@@ -166,10 +173,10 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
             }
             s.c[i] = qp.b[r];
         } else {
-            if entries.iter().any(|&(v, _)| !matches!(v, Var::X(t, _) if t == h)) || term_e != [0.0; 4] {
+            if entries.clone().any(|(v, _)| !matches!(v, Var::X(t, _) if t == h)) || term_e != [0.0; 4] {
                 return Err("unexpected equality row");
             }
-            for &(v, c) in entries {
+            for (v, c) in entries {
                 if let Var::X(_, i) = v {
                     term_e[i] += c;
                 }
@@ -184,13 +191,13 @@ pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
     let mut rhs = Vec::with_capacity(m - qp.m_eq);
     for r in qp.m_eq..m {
         let entries = row(r);
-        let t = match entries.first() {
-            Some((Var::U(t, _) | Var::X(t, _) | Var::Iota(t, _), _)) => *t,
+        let t = match entries.clone().next() {
+            Some((Var::U(t, _) | Var::X(t, _) | Var::Iota(t, _), _)) => t,
             _ => return Err("empty or slack-sum inequality row"),
         };
         let (mut cu, mut cx, mut iota) = ([0.0; 2], [0.0; 4], None);
         let (mut nu, mut nx) = (0, 0);
-        for &(v, c) in entries {
+        for (v, c) in entries {
             match v {
                 Var::U(s, l) if s == t => {
                     cu[l] += c;
