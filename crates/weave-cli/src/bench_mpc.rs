@@ -49,6 +49,10 @@ pub struct BenchMpcArgs {
     /// Pruning margin of the structured solver's safety rows on the set [m] (its default 10).
     #[arg(long, default_value_t = 10.0)]
     pub structured_prune_margin: f64,
+    /// Box fraction from which the structured solver leaves bound rows out first (its default 0.3;
+    /// 1 keeps every bound).
+    #[arg(long, default_value_t = 0.3)]
+    pub structured_bound_fraction: f64,
 }
 
 fn q(v: &mut [f64], p: f64) -> f64 {
@@ -78,6 +82,7 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
         (ClarabelSolver::default(), StructuredSolver::default(), ClarabelSolver::with_tolerance(1e-10));
     st.settings.eps = a.structured_eps;
     st.settings.prune_margin = a.structured_prune_margin;
+    st.settings.bound_prune_fraction = a.structured_bound_fraction;
     let mut iters: Vec<f64> = Vec::new();
     let (mut tc, mut ts) = (Vec::new(), Vec::new());
     let mut worst_u_cl = 0.0f64;

@@ -25,6 +25,7 @@ pub(super) struct Workspace {
     lam: Vec<f64>,
     /// Row residual C z + s - d, weight lambda / s, and the complementarity target over s.
     ri: Vec<f64>,
+    inv_s: Vec<f64>,
     w: Vec<f64>,
     rcs: Vec<f64>,
     /// Row steps of the current direction and of the affine one.
@@ -147,7 +148,7 @@ pub(super) fn run(ws: &mut Workspace, p: &Parsed, set: &StructuredSettings) -> (
     for v in [&mut ws.s, &mut ws.lam, &mut ws.ri, &mut ws.w, &mut ws.rcs, &mut ws.ds, &mut ws.dl, &mut ws.d0] {
         reset(v, m, 0.0);
     }
-    for v in [&mut ws.ds_a, &mut ws.dl_a, &mut ws.cz, &mut ws.mult] {
+    for v in [&mut ws.ds_a, &mut ws.dl_a, &mut ws.cz, &mut ws.mult, &mut ws.inv_s] {
         reset(v, m, 0.0);
     }
     ws.csr.build(p);
@@ -177,7 +178,9 @@ pub(super) fn run(ws: &mut Workspace, p: &Parsed, set: &StructuredSettings) -> (
             ws.ri[r] = ri;
             primal = primal.max(ri.abs());
             gap += ws.s[r] * ws.lam[r];
-            let w = ws.lam[r] / ws.s[r];
+            let inv = 1.0 / ws.s[r];
+            ws.inv_s[r] = inv;
+            let w = ws.lam[r] * inv;
             ws.w[r] = w;
             wmin = wmin.min(w);
             wmax = wmax.max(w);
@@ -247,7 +250,7 @@ pub(super) fn run(ws: &mut Workspace, p: &Parsed, set: &StructuredSettings) -> (
         }
         let sigma = (mu_aff / m as f64 / mu).clamp(0.0, 1.0).powi(3);
         for r in 0..m {
-            ws.rcs[r] = (ws.s[r] * ws.lam[r] + ws.ds_a[r] * ws.dl_a[r] - sigma * mu) / ws.s[r];
+            ws.rcs[r] = ws.lam[r] + (ws.ds_a[r] * ws.dl_a[r] - sigma * mu) * ws.inv_s[r];
         }
         // Refinement only pays once the weights spread far apart (near the optimum, where the
         // weights of the active rows grow without bound and dl loses digits).
@@ -271,6 +274,15 @@ pub(super) fn run(ws: &mut Workspace, p: &Parsed, set: &StructuredSettings) -> (
         last_du0 = alpha * ws.step.du[1][0].abs().max(ws.step.du[1][1].abs());
     }
     (QpStatus::MaxIterations, set.max_iter)
+}
+
+/// Shrink the step bound `a` so that v + a dv stays nonnegative (v > 0); divides only when it
+/// binds.
+#[inline]
+fn shrink(a: &mut f64, v: f64, dv: f64) {
+    if v + *a * dv < 0.0 {
+        *a = -v / dv;
+    }
 }
 
 /// The Newton direction for complementarity targets `ws.rcs` (rc / s per row) into `ws.step`,
@@ -297,12 +309,8 @@ fn direction(ws: &mut Workspace, p: &Parsed, re: f64, refine: bool) -> Option<f6
         ws.dl[r] = dl;
         ws.ds[r] = ds;
         if !refine {
-            if ds < 0.0 {
-                a_max = a_max.min(-ws.s[r] / ds);
-            }
-            if dl < 0.0 {
-                a_max = a_max.min(-ws.lam[r] / dl);
-            }
+            shrink(&mut a_max, ws.s[r], ds);
+            shrink(&mut a_max, ws.lam[r], dl);
         }
     }
     if !refine {
@@ -343,12 +351,8 @@ fn direction(ws: &mut Workspace, p: &Parsed, re: f64, refine: bool) -> Option<f6
         let dc = ws.cz[r];
         ws.ds[r] -= dc;
         ws.dl[r] += ws.w[r] * dc;
-        if ws.ds[r] < 0.0 {
-            a_max = a_max.min(-ws.s[r] / ws.ds[r]);
-        }
-        if ws.dl[r] < 0.0 {
-            a_max = a_max.min(-ws.lam[r] / ws.dl[r]);
-        }
+        shrink(&mut a_max, ws.s[r], ws.ds[r]);
+        shrink(&mut a_max, ws.lam[r], ws.dl[r]);
     }
     Some(a_max)
 }

@@ -53,11 +53,21 @@ pub struct StructuredSettings {
     /// Safety rows that hold by more than this along the free response are left out first,
     /// then checked [m] (10).
     pub prune_margin: f64,
+    /// A bound row of a box is left out first, then checked, when the free response sits at
+    /// least this fraction of the box's width away from it (0.3).
+    pub bound_prune_fraction: f64,
 }
 
 impl Default for StructuredSettings {
     fn default() -> Self {
-        Self { eps: 1e-11, eps_settled: 1e-8, input_tol: 3e-6, max_iter: 60, prune_margin: 10.0 }
+        Self {
+            eps: 1e-11,
+            eps_settled: 1e-8,
+            input_tol: 3e-6,
+            max_iter: 60,
+            prune_margin: 10.0,
+            bound_prune_fraction: 0.3,
+        }
     }
 }
 
@@ -264,14 +274,12 @@ impl QpSolver for StructuredSolver {
         let free = forward(&full, &vec![[0.0; 2]; full.h + 1]);
         let zero_iota = vec![0.0; (full.h + 1) * full.k];
         let zero_u = vec![[0.0; 2]; full.h + 1];
+        let free_slack: Vec<f64> =
+            (0..full.rows.len()).map(|r| full.rhs[r] - row_value(&full, r, &zero_u, &free, &zero_iota)).collect();
         let mut keep: Vec<bool> = (0..full.rows.len())
-            .map(|r| match full.rows[r] {
-                RowKind::Safety { .. } => {
-                    full.rhs[r] - row_value(&full, r, &zero_u, &free, &zero_iota) <= self.settings.prune_margin
-                }
-                _ => true,
-            })
+            .map(|r| !matches!(full.rows[r], RowKind::Safety { .. }) || free_slack[r] <= self.settings.prune_margin)
             .collect();
+        prune_bounds(&full, &free_slack, self.settings.bound_prune_fraction, &mut keep);
         let mut iterations = 0;
         loop {
             let (sub, _) = full.subset(&keep);
@@ -283,10 +291,21 @@ impl QpSolver for StructuredSolver {
             let x = Self::full_vector(&sub, &self.ws.u, &self.ws.x, &self.ws.iota, qp.n);
             let (u, xs, iota) = unpack(&full, &x);
             let mut added = false;
+            let mut families = [[false; 2]; 6];
             for r in 0..full.rows.len() {
                 if !keep[r] && row_value(&full, r, &u, &xs, &iota) > full.rhs[r] + 1e-9 * (1.0 + full.rhs[r].abs()) {
                     keep[r] = true;
                     added = true;
+                    if let Some((_, v, up)) = bound_of(&full.rows[r]) {
+                        families[v][usize::from(up)] = true;
+                    }
+                }
+            }
+            // A bound that binds at one step tends to bind at the neighbouring ones: add it back
+            // at every step, instead of one re-solve per step.
+            for r in 0..full.rows.len() {
+                if let Some((_, v, up)) = bound_of(&full.rows[r]) {
+                    keep[r] |= families[v][usize::from(up)];
                 }
             }
             if !added {
@@ -294,6 +313,50 @@ impl QpSolver for StructuredSolver {
                 return QpSolution { status, x, objective, iterations };
             }
             self.resolves += 1;
+        }
+    }
+}
+
+/// The variable (0, 1: inputs; 2..6: states) and direction (true: upper) of a bound row, one
+/// that touches a single input or state.
+fn bound_of(row: &RowKind) -> Option<(usize, usize, bool)> {
+    let single = |c: &[f64]| {
+        let mut nz = c.iter().enumerate().filter(|(_, v)| **v != 0.0);
+        match (nz.next(), nz.next()) {
+            (Some((i, v)), None) => Some((i, *v > 0.0)),
+            _ => None,
+        }
+    };
+    match row {
+        RowKind::U { t, c } => single(c).map(|(i, up)| (*t, i, up)),
+        RowKind::X { t, c } => single(c).map(|(i, up)| (*t, 2 + i, up)),
+        _ => None,
+    }
+}
+
+/// Leave out the bound rows of a box (a variable with an upper and a lower bound row) that the
+/// free response keeps at least `fraction` of the box's width away from, so that only bounds
+/// near the free response enter the first solve (the same check after the solve adds back any
+/// that the answer violates).
+fn prune_bounds(p: &Parsed, free_slack: &[f64], fraction: f64, keep: &mut [bool]) {
+    let mut pair = vec![[[usize::MAX; 2]; 6]; p.h + 1];
+    for (r, row) in p.rows.iter().enumerate() {
+        if let Some((t, v, up)) = bound_of(row) {
+            pair[t][v][usize::from(up)] = r;
+        }
+    }
+    for stage in &pair {
+        for &[lo, up] in stage {
+            if lo == usize::MAX || up == usize::MAX {
+                continue;
+            }
+            let (sl, su) = (free_slack[lo], free_slack[up]);
+            if sl <= 0.0 || su <= 0.0 {
+                continue;
+            }
+            let width = sl + su;
+            keep[lo] &= sl < fraction * width;
+            keep[up] &= su < fraction * width;
         }
     }
 }

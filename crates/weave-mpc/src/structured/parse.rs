@@ -281,7 +281,7 @@ impl Parsed {
         let mut index = Vec::new();
         for (r, row) in self.rows.iter().enumerate() {
             let (t, mapped) = match *row {
-                RowKind::U { t, .. } | RowKind::X { t, .. } => (t, Some(*row)),
+                RowKind::U { t, .. } | RowKind::X { t, .. } => (t, keep[r].then_some(*row)),
                 RowKind::Safety { t, c, k: l, a } => {
                     (t, keep[r].then(|| RowKind::Safety { t, c, k: new_index[t][l], a }))
                 }
