@@ -46,8 +46,8 @@ pub struct BenchMpcArgs {
     /// Relative tolerance of the structured solver on the set (its default 1e-11).
     #[arg(long, default_value_t = 1e-11)]
     pub structured_eps: f64,
-    /// Pruning margin of the structured solver's safety rows on the set [m] (its default 10).
-    #[arg(long, default_value_t = 10.0)]
+    /// Pruning margin of the structured solver's safety rows on the set [m] (its default 1).
+    #[arg(long, default_value_t = 1.0)]
     pub structured_prune_margin: f64,
     /// Box fraction from which the structured solver leaves bound rows out first (its default 0.3;
     /// 1 keeps every bound).
@@ -83,6 +83,7 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
     st.settings.eps = a.structured_eps;
     st.settings.prune_margin = a.structured_prune_margin;
     st.settings.bound_prune_fraction = a.structured_bound_fraction;
+    st.settings.validate().map_err(anyhow::Error::msg)?;
     let mut iters: Vec<f64> = Vec::new();
     let (mut tc, mut ts) = (Vec::new(), Vec::new());
     let mut worst_u_cl = 0.0f64;

@@ -110,15 +110,17 @@ fn random_infeasible_problems_are_reported_infeasible() {
 
 #[test]
 fn pruning_and_slack_compaction_do_not_change_the_optimum() {
-    // Keeping every safety row, the default margin, and leaving every row out first (so that
+    // Keeping every safety and bound row, the defaults, and leaving every row out first (so that
     // all active rows come back through the re-add check) must give the same optimum.
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let solver = |margin: f64| {
+    let solver = |margin: f64, fraction: f64| {
         let mut s = StructuredSolver::default();
         s.settings.prune_margin = margin;
+        s.settings.bound_prune_fraction = fraction;
         s
     };
-    let (mut all, mut default, mut none) = (solver(f64::INFINITY), solver(10.0), solver(f64::NEG_INFINITY));
+    let (mut all, mut default, mut none) =
+        (solver(f64::INFINITY, f64::INFINITY), StructuredSolver::default(), solver(f64::NEG_INFINITY, 0.0));
     let mut compared = 0;
     for i in 0..30 {
         let (qp, lay) = build(&random_problem(&mut rng));
@@ -138,4 +140,38 @@ fn pruning_and_slack_compaction_do_not_change_the_optimum() {
     }
     assert!(compared >= 40);
     assert!(none.resolves > 0, "the re-add path was not exercised");
+}
+
+#[test]
+fn a_reused_solver_answers_like_a_fresh_one() {
+    // The solver keeps its buffers and the structure of the last sparsity pattern between
+    // solves; neither may change an answer.
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut reused = StructuredSolver::default();
+    for i in 0..20 {
+        let (qp, _) = build(&random_problem(&mut rng));
+        let a = reused.solve(&qp);
+        let b = StructuredSolver::default().solve(&qp);
+        assert_eq!((a.status, &a.x, a.iterations), (b.status, &b.x, b.iterations), "problem {i}");
+        assert_eq!(a.objective.to_bits(), b.objective.to_bits(), "problem {i}");
+    }
+    // A QP of the same pattern whose structural coefficient changed (the new state's 1 in a
+    // dynamics row) does not have the MPC structure any more and is refused, cached or not.
+    let (mut qp, _) = build(&random_problem(&mut rng));
+    let e = qp.a.iter().position(|&(i, _, v)| i == 0 && v == 1.0).expect("a new-state entry");
+    qp.a[e].2 = 2.0;
+    assert_eq!(reused.solve(&qp).status, QpStatus::Failed);
+    assert_eq!(StructuredSolver::default().solve(&qp).status, QpStatus::Failed);
+}
+
+#[test]
+fn bad_settings_name_the_field() {
+    use weave_mpc::structured::StructuredSettings;
+    assert!(StructuredSettings::default().validate().is_ok());
+    let bad = StructuredSettings { eps: 0.0, ..Default::default() };
+    assert!(bad.validate().unwrap_err().contains("`eps`"));
+    let bad = StructuredSettings { bound_prune_fraction: f64::NAN, ..Default::default() };
+    assert!(bad.validate().unwrap_err().contains("`bound_prune_fraction`"));
+    let bad = StructuredSettings { max_iter: 0, ..Default::default() };
+    assert!(bad.validate().unwrap_err().contains("`max_iter`"));
 }

@@ -26,7 +26,7 @@ mod ipm;
 mod newton;
 mod parse;
 
-use parse::{Parsed, RowKind};
+use parse::{Parsed, Plan, RowKind};
 
 use crate::qp::{QpProblem, QpSolution, QpSolver, QpStatus};
 
@@ -51,7 +51,7 @@ pub struct StructuredSettings {
     /// Iteration limit per solve (60).
     pub max_iter: u32,
     /// Safety rows that hold by more than this along the free response are left out first,
-    /// then checked [m] (10).
+    /// then checked [m] (1).
     pub prune_margin: f64,
     /// A bound row of a box is left out first, then checked, when the free response sits at
     /// least this fraction of the box's width away from it (0.3).
@@ -65,9 +65,40 @@ impl Default for StructuredSettings {
             eps_settled: 1e-8,
             input_tol: 3e-6,
             max_iter: 60,
-            prune_margin: 10.0,
+            prune_margin: 1.0,
             bound_prune_fraction: 0.3,
         }
+    }
+}
+
+impl StructuredSettings {
+    /// Check the settings; the error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("structured solver setting `{name}` must be positive and finite, got {v}"))
+            }
+        };
+        positive("eps", self.eps)?;
+        positive("eps_settled", self.eps_settled)?;
+        if self.input_tol.is_nan() || self.input_tol < 0.0 {
+            return Err(format!("structured solver setting `input_tol` must be >= 0, got {}", self.input_tol));
+        }
+        if self.max_iter == 0 {
+            return Err("structured solver setting `max_iter` must be at least 1".into());
+        }
+        if self.prune_margin.is_nan() {
+            return Err("structured solver setting `prune_margin` must be a number".into());
+        }
+        if self.bound_prune_fraction.is_nan() || self.bound_prune_fraction < 0.0 {
+            return Err(format!(
+                "structured solver setting `bound_prune_fraction` must be >= 0, got {}",
+                self.bound_prune_fraction
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -79,6 +110,8 @@ pub struct StructuredSolver {
     pub resolves: u64,
     /// Buffers of the iteration, kept between solves.
     ws: ipm::Workspace,
+    /// The structure of the last sparsity pattern seen.
+    plan: Option<Plan>,
 }
 
 /// x_t = A x_{t-1} + B u_{t-1} + c from x_0 = 0 (the measured state sits in c_1).
@@ -265,7 +298,18 @@ impl QpSolver for StructuredSolver {
         "structured"
     }
     fn solve(&mut self, qp: &QpProblem) -> QpSolution {
-        let Ok(full) = parse::parse(qp) else { return Self::fail(qp, QpStatus::Failed, 0) };
+        // The structure is read once per sparsity pattern; each solve then only copies numbers.
+        let cached = self.plan.as_ref().filter(|pl| pl.matches(qp)).map(|pl| pl.fill(qp));
+        let full = match cached {
+            Some(Ok(p)) => p,
+            _ => match Plan::new(qp).and_then(|pl| Ok((pl.fill(qp)?, pl))) {
+                Ok((p, pl)) => {
+                    self.plan = Some(pl);
+                    p
+                }
+                Err(_) => return Self::fail(qp, QpStatus::Failed, 0),
+            },
+        };
         // Leave out the safety rows that hold by more than `prune_margin` along the free response
         // (inputs zero); after the solve every left-out row is checked (with its slack at zero)
         // and the violated ones are added back for another solve, until none is violated. A

@@ -66,8 +66,247 @@ enum Var {
     Zeta(usize),
 }
 
-/// Parse `qp`, or say why it does not have the MPC structure.
-pub(super) fn parse(qp: &QpProblem) -> Result<Parsed, &'static str> {
+/// Where one number of the QP goes in [`Parsed`] (or which value it must have).
+#[derive(Clone, Copy, Debug)]
+enum Dest {
+    RDiag(u32, u8),
+    QDiag(u32, u8),
+    IotaDiag(u32, u32),
+    ZetaW(u32),
+    RLin(u32, u8),
+    QLin(u32, u8),
+    IotaLin(u32, u32),
+    ZetaLin(u32),
+    /// Dynamics: minus the entry goes to B[i][l] or A[i][l] of stage t.
+    DynB(u32, u8, u8),
+    DynA(u32, u8, u8),
+    TermE(u8),
+    /// Coefficient `slot` of inequality row `row` (u or x part), or its slack coefficient.
+    RowC(u32, u8),
+    RowA(u32),
+    StageC(u32, u8),
+    TermRhs,
+    Rhs(u32),
+    /// A structural value the solver relies on (the new state's 1 in a dynamics row, the
+    /// slack-sum row's 1, -1 and 0).
+    Must(f64),
+}
+
+/// The structure of one sparsity pattern: the problem with its numbers left out, and where
+/// each number of a QP with this pattern goes. MPC QPs of one horizon and neighbour count all
+/// share one pattern, so the structure is read once and each solve only copies numbers.
+#[derive(Clone, Debug)]
+pub(super) struct Plan {
+    n: usize,
+    m_eq: usize,
+    p_pattern: Vec<(u32, u32)>,
+    a_pattern: Vec<(u32, u32)>,
+    p_dest: Vec<Dest>,
+    q_dest: Vec<Dest>,
+    a_dest: Vec<Dest>,
+    b_dest: Vec<Dest>,
+    template: Parsed,
+}
+
+impl Plan {
+    /// Read the structure of `qp`, or say why it does not have the MPC structure.
+    pub(super) fn new(qp: &QpProblem) -> Result<Plan, &'static str> {
+        let mut plan = Plan {
+            n: qp.n,
+            m_eq: qp.m_eq,
+            p_pattern: qp.p.iter().map(|&(i, j, _)| (i as u32, j as u32)).collect(),
+            a_pattern: qp.a.iter().map(|&(i, j, _)| (i as u32, j as u32)).collect(),
+            p_dest: Vec::new(),
+            q_dest: Vec::new(),
+            a_dest: vec![Dest::Must(0.0); qp.a.len()],
+            b_dest: vec![Dest::Rhs(0); qp.b.len()],
+            template: classify(qp)?,
+        };
+        record_dests(qp, &mut plan)?;
+        Ok(plan)
+    }
+
+    /// Whether `qp` has this plan's sparsity pattern.
+    pub(super) fn matches(&self, qp: &QpProblem) -> bool {
+        qp.n == self.n
+            && qp.m_eq == self.m_eq
+            && qp.b.len() == self.b_dest.len()
+            && qp.q.len() == self.q_dest.len()
+            && qp.p.len() == self.p_pattern.len()
+            && qp.a.len() == self.a_pattern.len()
+            && qp.p.iter().zip(&self.p_pattern).all(|(e, p)| e.0 as u32 == p.0 && e.1 as u32 == p.1)
+            && qp.a.iter().zip(&self.a_pattern).all(|(e, p)| e.0 as u32 == p.0 && e.1 as u32 == p.1)
+    }
+
+    /// The problem of `qp` (which must match): the template with the QP's numbers. Errs when a
+    /// structural value differs.
+    pub(super) fn fill(&self, qp: &QpProblem) -> Result<Parsed, &'static str> {
+        let mut p = self.template.clone();
+        for st in &mut p.stages {
+            st.r_diag = [0.0; 2];
+            st.r_lin = [0.0; 2];
+            st.q_diag = [0.0; 4];
+            st.q_lin = [0.0; 4];
+            st.a = [[0.0; 4]; 4];
+            st.b = [[0.0; 2]; 4];
+            st.c = [0.0; 4];
+            st.zeta_w = 0.0;
+            st.zeta_lin = 0.0;
+            st.iota_lin.iter_mut().for_each(|v| *v = 0.0);
+            st.iota_diag.iter_mut().for_each(|v| *v = 0.0);
+        }
+        for row in &mut p.rows {
+            match row {
+                RowKind::U { c, .. } => *c = [0.0; 2],
+                RowKind::X { c, .. } => *c = [0.0; 4],
+                RowKind::Safety { c, a, .. } => {
+                    *c = [0.0; 4];
+                    *a = 0.0;
+                }
+                RowKind::Iota { a, .. } => *a = 0.0,
+            }
+        }
+        p.term_e = [0.0; 4];
+        p.term_rhs = 0.0;
+        let nums = qp.p.iter().map(|e| e.2).zip(&self.p_dest);
+        let nums = nums.chain(qp.q.iter().copied().zip(&self.q_dest));
+        let nums = nums.chain(qp.a.iter().map(|e| e.2).zip(&self.a_dest));
+        for (v, d) in nums.chain(qp.b.iter().copied().zip(&self.b_dest)) {
+            apply(&mut p, *d, v)?;
+        }
+        Ok(p)
+    }
+}
+
+fn apply(p: &mut Parsed, d: Dest, v: f64) -> Result<(), &'static str> {
+    let st = |t: u32| t as usize;
+    match d {
+        Dest::RDiag(t, c) => p.stages[st(t)].r_diag[c as usize] += v,
+        Dest::QDiag(t, c) => p.stages[st(t)].q_diag[c as usize] += v,
+        Dest::IotaDiag(t, l) => p.stages[st(t)].iota_diag[l as usize] += v,
+        Dest::ZetaW(t) => p.stages[st(t)].zeta_w += v,
+        Dest::RLin(t, c) => p.stages[st(t)].r_lin[c as usize] += v,
+        Dest::QLin(t, c) => p.stages[st(t)].q_lin[c as usize] += v,
+        Dest::IotaLin(t, l) => p.stages[st(t)].iota_lin[l as usize] += v,
+        Dest::ZetaLin(t) => p.stages[st(t)].zeta_lin += v,
+        Dest::DynB(t, i, l) => p.stages[st(t)].b[i as usize][l as usize] -= v,
+        Dest::DynA(t, i, l) => p.stages[st(t)].a[i as usize][l as usize] -= v,
+        Dest::TermE(i) => p.term_e[i as usize] += v,
+        Dest::RowC(r, slot) => match &mut p.rows[r as usize] {
+            RowKind::U { c, .. } => c[slot as usize] += v,
+            RowKind::X { c, .. } | RowKind::Safety { c, .. } => c[slot as usize] += v,
+            RowKind::Iota { .. } => return Err("coefficient of a slack-only row"),
+        },
+        Dest::RowA(r) => match &mut p.rows[r as usize] {
+            RowKind::Safety { a, .. } | RowKind::Iota { a, .. } => *a = v,
+            _ => return Err("slack coefficient of a row without slack"),
+        },
+        Dest::StageC(t, i) => p.stages[st(t)].c[i as usize] = v,
+        Dest::TermRhs => p.term_rhs = v,
+        Dest::Rhs(r) => p.rhs[r as usize] = v,
+        Dest::Must(m) => {
+            if (v - m).abs() > 1e-12 || (m == 0.0 && v != 0.0) {
+                return Err("a structural coefficient changed");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The destinations of every number of `qp` (whose structure `classify` accepted).
+fn record_dests(qp: &QpProblem, plan: &mut Plan) -> Result<(), &'static str> {
+    let st = qp.structure.ok_or("no MPC structure declared")?;
+    let (h, k) = (st.horizon, 9 * st.neighbours);
+    let var_of = |j: usize| -> Var {
+        if j < 2 * h {
+            Var::U(j / 2 + 1, j % 2)
+        } else if j < 6 * h {
+            Var::X((j - 2 * h) / 4 + 1, (j - 2 * h) % 4)
+        } else if j < 6 * h + k * h {
+            let o = j - 6 * h;
+            Var::Iota(o / k + 1, o % k)
+        } else {
+            Var::Zeta(j - 6 * h - k * h + 1)
+        }
+    };
+    let (u32c, u8c) = (|v: usize| v as u32, |v: usize| v as u8);
+    plan.p_dest =
+        qp.p.iter()
+            .map(|&(i, _, _)| match var_of(i) {
+                Var::U(t, c) => Dest::RDiag(u32c(t), u8c(c)),
+                Var::X(t, c) => Dest::QDiag(u32c(t), u8c(c)),
+                Var::Iota(t, c) => Dest::IotaDiag(u32c(t), u32c(c)),
+                Var::Zeta(t) => Dest::ZetaW(u32c(t)),
+            })
+            .collect();
+    plan.q_dest = (0..qp.n)
+        .map(|j| match var_of(j) {
+            Var::U(t, c) => Dest::RLin(u32c(t), u8c(c)),
+            Var::X(t, c) => Dest::QLin(u32c(t), u8c(c)),
+            Var::Iota(t, c) => Dest::IotaLin(u32c(t), u32c(c)),
+            Var::Zeta(t) => Dest::ZetaLin(u32c(t)),
+        })
+        .collect();
+    // Rows of the triplets, by row.
+    let m = qp.m();
+    let mut by_row: Vec<Vec<usize>> = vec![Vec::new(); m];
+    for (e, &(i, _, _)) in qp.a.iter().enumerate() {
+        by_row[i].push(e);
+    }
+    let mut ineq = 0u32;
+    for r in 0..m {
+        let es = &by_row[r];
+        if r >= qp.m_eq {
+            for &e in es {
+                let (_, j, _) = qp.a[e];
+                plan.a_dest[e] = match var_of(j) {
+                    Var::U(_, l) => Dest::RowC(ineq, u8c(l)),
+                    Var::X(_, l) => Dest::RowC(ineq, u8c(l)),
+                    Var::Iota(..) => Dest::RowA(ineq),
+                    Var::Zeta(_) => return Err("slack-sum entry in an inequality row"),
+                };
+            }
+            plan.b_dest[r] = Dest::Rhs(ineq);
+            ineq += 1;
+            continue;
+        }
+        let has_zeta = es.iter().any(|&e| matches!(var_of(qp.a[e].1), Var::Zeta(_)));
+        let dyn_t = es.iter().find_map(|&e| if let Var::U(t, _) = var_of(qp.a[e].1) { Some(t) } else { None });
+        if has_zeta {
+            for &e in es {
+                plan.a_dest[e] = match var_of(qp.a[e].1) {
+                    Var::Zeta(_) => Dest::Must(1.0),
+                    _ => Dest::Must(-1.0),
+                };
+            }
+            plan.b_dest[r] = Dest::Must(0.0);
+        } else if let Some(t) = dyn_t {
+            let i = es
+                .iter()
+                .find_map(|&e| if let Var::X(s, i) = var_of(qp.a[e].1) { (s == t).then_some(i) } else { None })
+                .ok_or("dynamics row without a new state")?;
+            for &e in es {
+                plan.a_dest[e] = match var_of(qp.a[e].1) {
+                    Var::U(_, l) => Dest::DynB(u32c(t), u8c(i), u8c(l)),
+                    Var::X(s, _) if s == t => Dest::Must(1.0),
+                    Var::X(_, l) => Dest::DynA(u32c(t), u8c(i), u8c(l)),
+                    _ => return Err("unexpected dynamics entry"),
+                };
+            }
+            plan.b_dest[r] = Dest::StageC(u32c(t), u8c(i));
+        } else {
+            for &e in es {
+                let Var::X(_, i) = var_of(qp.a[e].1) else { return Err("unexpected terminal entry") };
+                plan.a_dest[e] = Dest::TermE(u8c(i));
+            }
+            plan.b_dest[r] = Dest::TermRhs;
+        }
+    }
+    Ok(())
+}
+
+/// Read the structure (and numbers) of `qp`, checking that it has the MPC structure.
+fn classify(qp: &QpProblem) -> Result<Parsed, &'static str> {
     let st = qp.structure.ok_or("no MPC structure declared")?;
     let (h, k) = (st.horizon, 9 * st.neighbours);
     if qp.n != 7 * h + k * h {
