@@ -7,11 +7,19 @@
 //! residuals. Each iteration factorises the Newton matrix once ([`newton`]: slacks eliminated
 //! stage by stage, Riccati recursion over the horizon) and solves it twice, for the affine
 //! (predictor) and the combined (corrector) direction, with centring sigma = (mu_aff / mu)^3 and
-//! a step of 0.99 of the distance to the boundary.
+//! a step of 0.99 of the distance to the boundary ([`ipm`]).
 //!
-//! Termination, with eps = 1e-10 (stricter than Clarabel's default 1e-8: on these QPs the first
-//! input is flat enough in the cost that 1e-8 leaves it uncertain by up to about 1e-3): primal residual <= eps (1 + max |d|), reduced dual residual <= eps (1 + max |grad f|),
-//! complementarity s' lambda <= eps (1 + |f|). Infeasibility: when the multipliers grow beyond
+//! Before the iteration ([`parse`]) the QP is read into its stages (the structure once per
+//! sparsity pattern, then only the numbers), and rows far from active are left out: safety rows
+//! that hold along the free response by more than `prune_margin`, and bound rows the free
+//! response keeps far inside their box. Left-out rows violated by the answer are added back and
+//! the problem solved again, so the optimum is the full problem's.
+//!
+//! Termination: primal residual <= e (1 + max |d|), reduced dual residual
+//! <= e (1 + max(|grad f|, |C' lambda|)), complementarity s' lambda <= e (1 + |f|), with
+//! e = eps = 1e-11, or e = eps_settled = 1e-8 once the last step moved the first input by at most
+//! input_tol = 3e-6 (the first input is weakly determined by the cost; at 1e-10 alone it was
+//! still up to 3e-4 off, see docs/structured-solver.md). Infeasibility: when the multipliers grow beyond
 //! 1e6, their normalised direction is tested as a Farkas certificate (C'lambda + nu grad h = 0 in
 //! the reduced space and d' lambda + r nu < 0); a terminal constraint that the inputs cannot move
 //! (standstill) with a nonzero residual is infeasible too. At most 60 iterations. When round-off
