@@ -213,22 +213,26 @@ fn apply(p: &mut Parsed, d: Dest, v: f64) -> Result<(), &'static str> {
     Ok(())
 }
 
+/// The variable of QP column j, for horizon h and k slacks per stage (the layout of
+/// [`Layout`](crate::formulation::Layout)).
+fn var_of(h: usize, k: usize, j: usize) -> Var {
+    if j < 2 * h {
+        Var::U(j / 2 + 1, j % 2)
+    } else if j < 6 * h {
+        Var::X((j - 2 * h) / 4 + 1, (j - 2 * h) % 4)
+    } else if j < 6 * h + k * h {
+        let o = j - 6 * h;
+        Var::Iota(o / k + 1, o % k)
+    } else {
+        Var::Zeta(j - 6 * h - k * h + 1)
+    }
+}
+
 /// The destinations of every number of `qp` (whose structure `classify` accepted).
 fn record_dests(qp: &QpProblem, plan: &mut Plan) -> Result<(), &'static str> {
     let st = qp.structure.ok_or("no MPC structure declared")?;
     let (h, k) = (st.horizon, 9 * st.neighbours);
-    let var_of = |j: usize| -> Var {
-        if j < 2 * h {
-            Var::U(j / 2 + 1, j % 2)
-        } else if j < 6 * h {
-            Var::X((j - 2 * h) / 4 + 1, (j - 2 * h) % 4)
-        } else if j < 6 * h + k * h {
-            let o = j - 6 * h;
-            Var::Iota(o / k + 1, o % k)
-        } else {
-            Var::Zeta(j - 6 * h - k * h + 1)
-        }
-    };
+    let var_of = |j: usize| var_of(h, k, j);
     let (u32c, u8c) = (|v: usize| v as u32, |v: usize| v as u8);
     plan.p_dest =
         qp.p.iter()
@@ -312,18 +316,7 @@ fn classify(qp: &QpProblem) -> Result<Parsed, &'static str> {
     if qp.n != 7 * h + k * h {
         return Err("variable count does not match the structure");
     }
-    let var_of = |j: usize| -> Var {
-        if j < 2 * h {
-            Var::U(j / 2 + 1, j % 2)
-        } else if j < 6 * h {
-            Var::X((j - 2 * h) / 4 + 1, (j - 2 * h) % 4)
-        } else if j < 6 * h + k * h {
-            let o = j - 6 * h;
-            Var::Iota(o / k + 1, o % k)
-        } else {
-            Var::Zeta(j - 6 * h - k * h + 1)
-        }
-    };
+    let var_of = |j: usize| var_of(h, k, j);
     // One lookup per column instead of two divisions per matrix entry.
     let table: Vec<Var> = (0..qp.n).map(var_of).collect();
     let var = |j: usize| table[j];
