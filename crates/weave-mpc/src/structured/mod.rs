@@ -118,8 +118,9 @@ pub struct StructuredSolver {
     pub resolves: u64,
     /// Buffers of the iteration, kept between solves.
     ws: ipm::Workspace,
-    /// The structure of the last sparsity pattern seen.
+    /// The structure of the last sparsity pattern seen, and the buffer its QPs are read into.
     plan: Option<Plan>,
+    full: Parsed,
 }
 
 /// x_t = A x_{t-1} + B u_{t-1} + c from x_0 = 0 (the measured state sits in c_1).
@@ -307,31 +308,39 @@ impl QpSolver for StructuredSolver {
     }
     fn solve(&mut self, qp: &QpProblem) -> QpSolution {
         // The structure is read once per sparsity pattern; each solve then only copies numbers.
-        let cached = self.plan.as_ref().filter(|pl| pl.matches(qp)).map(|pl| pl.fill(qp));
-        let full = match cached {
-            Some(Ok(p)) => p,
-            _ => match Plan::new(qp).and_then(|pl| Ok((pl.fill(qp)?, pl))) {
+        let mut full = std::mem::take(&mut self.full);
+        let cached = self.plan.as_ref().filter(|pl| pl.matches(qp)).map(|pl| pl.fill_into(qp, &mut full));
+        if !matches!(cached, Some(Ok(()))) {
+            match Plan::new(qp).and_then(|pl| Ok((pl.fill(qp)?, pl))) {
                 Ok((p, pl)) => {
                     self.plan = Some(pl);
-                    p
+                    full = p;
                 }
                 Err(_) => return Self::fail(qp, QpStatus::Failed, 0),
-            },
-        };
+            }
+        }
+        let sol = self.solve_full(qp, &full);
+        self.full = full;
+        sol
+    }
+}
+
+impl StructuredSolver {
+    fn solve_full(&mut self, qp: &QpProblem, full: &Parsed) -> QpSolution {
         // Leave out the safety rows that hold by more than `prune_margin` along the free response
         // (inputs zero); after the solve every left-out row is checked (with its slack at zero)
         // and the violated ones are added back for another solve, until none is violated. A
         // left-out row that holds has an inactive, zero slack at the full problem's optimum too,
         // so the optimum is the full problem's.
-        let free = forward(&full, &vec![[0.0; 2]; full.h + 1]);
+        let free = forward(full, &vec![[0.0; 2]; full.h + 1]);
         let zero_iota = vec![0.0; (full.h + 1) * full.k];
         let zero_u = vec![[0.0; 2]; full.h + 1];
         let free_slack: Vec<f64> =
-            (0..full.rows.len()).map(|r| full.rhs[r] - row_value(&full, r, &zero_u, &free, &zero_iota)).collect();
+            (0..full.rows.len()).map(|r| full.rhs[r] - row_value(full, r, &zero_u, &free, &zero_iota)).collect();
         let mut keep: Vec<bool> = (0..full.rows.len())
             .map(|r| !matches!(full.rows[r], RowKind::Safety { .. }) || free_slack[r] <= self.settings.prune_margin)
             .collect();
-        prune_bounds(&full, &free_slack, self.settings.bound_prune_fraction, &mut keep);
+        prune_bounds(full, &free_slack, self.settings.bound_prune_fraction, &mut keep);
         let mut iterations = 0;
         loop {
             let (sub, _) = full.subset(&keep);
@@ -341,11 +350,11 @@ impl QpSolver for StructuredSolver {
                 return Self::fail(qp, status, iterations);
             }
             let x = Self::full_vector(&sub, &self.ws.u, &self.ws.x, &self.ws.iota, qp.n);
-            let (u, xs, iota) = unpack(&full, &x);
+            let (u, xs, iota) = unpack(full, &x);
             let mut added = false;
             let mut families = [[false; 2]; 6];
             for r in 0..full.rows.len() {
-                if !keep[r] && row_value(&full, r, &u, &xs, &iota) > full.rhs[r] + 1e-9 * (1.0 + full.rhs[r].abs()) {
+                if !keep[r] && row_value(full, r, &u, &xs, &iota) > full.rhs[r] + 1e-9 * (1.0 + full.rhs[r].abs()) {
                     keep[r] = true;
                     added = true;
                     if let Some((_, v, up)) = bound_of(&full.rows[r]) {

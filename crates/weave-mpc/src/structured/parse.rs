@@ -41,7 +41,7 @@ pub(super) struct Stage {
     pub rows: Vec<usize>,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub(super) struct Parsed {
     pub h: usize,
     /// Slacks per stage.
@@ -123,6 +123,7 @@ impl Plan {
             template: classify(qp)?,
         };
         record_dests(qp, &mut plan)?;
+        zero_numbers(&mut plan.template);
         Ok(plan)
     }
 
@@ -142,40 +143,51 @@ impl Plan {
     /// structural value differs.
     pub(super) fn fill(&self, qp: &QpProblem) -> Result<Parsed, &'static str> {
         let mut p = self.template.clone();
-        for st in &mut p.stages {
-            st.r_diag = [0.0; 2];
-            st.r_lin = [0.0; 2];
-            st.q_diag = [0.0; 4];
-            st.q_lin = [0.0; 4];
-            st.a = [[0.0; 4]; 4];
-            st.b = [[0.0; 2]; 4];
-            st.c = [0.0; 4];
-            st.zeta_w = 0.0;
-            st.zeta_lin = 0.0;
-            st.iota_lin.iter_mut().for_each(|v| *v = 0.0);
-            st.iota_diag.iter_mut().for_each(|v| *v = 0.0);
-        }
-        for row in &mut p.rows {
-            match row {
-                RowKind::U { c, .. } => *c = [0.0; 2],
-                RowKind::X { c, .. } => *c = [0.0; 4],
-                RowKind::Safety { c, a, .. } => {
-                    *c = [0.0; 4];
-                    *a = 0.0;
-                }
-                RowKind::Iota { a, .. } => *a = 0.0,
-            }
-        }
-        p.term_e = [0.0; 4];
-        p.term_rhs = 0.0;
+        self.fill_into(qp, &mut p)?;
+        Ok(p)
+    }
+
+    /// [`Plan::fill`] into `p`, reusing its buffers.
+    pub(super) fn fill_into(&self, qp: &QpProblem, p: &mut Parsed) -> Result<(), &'static str> {
+        p.copy_from(&self.template);
         let nums = qp.p.iter().map(|e| e.2).zip(&self.p_dest);
         let nums = nums.chain(qp.q.iter().copied().zip(&self.q_dest));
         let nums = nums.chain(qp.a.iter().map(|e| e.2).zip(&self.a_dest));
         for (v, d) in nums.chain(qp.b.iter().copied().zip(&self.b_dest)) {
-            apply(&mut p, *d, v)?;
+            apply(p, *d, v)?;
         }
-        Ok(p)
+        Ok(())
     }
+}
+
+/// Set every number of `p` to zero (the template of a plan keeps the structure only).
+fn zero_numbers(p: &mut Parsed) {
+    for st in &mut p.stages {
+        st.r_diag = [0.0; 2];
+        st.r_lin = [0.0; 2];
+        st.q_diag = [0.0; 4];
+        st.q_lin = [0.0; 4];
+        st.a = [[0.0; 4]; 4];
+        st.b = [[0.0; 2]; 4];
+        st.c = [0.0; 4];
+        st.zeta_w = 0.0;
+        st.zeta_lin = 0.0;
+        st.iota_lin.iter_mut().for_each(|v| *v = 0.0);
+        st.iota_diag.iter_mut().for_each(|v| *v = 0.0);
+    }
+    for row in &mut p.rows {
+        match row {
+            RowKind::U { c, .. } => *c = [0.0; 2],
+            RowKind::X { c, .. } => *c = [0.0; 4],
+            RowKind::Safety { c, a, .. } => {
+                *c = [0.0; 4];
+                *a = 0.0;
+            }
+            RowKind::Iota { a, .. } => *a = 0.0,
+        }
+    }
+    p.term_e = [0.0; 4];
+    p.term_rhs = 0.0;
 }
 
 fn apply(p: &mut Parsed, d: Dest, v: f64) -> Result<(), &'static str> {
@@ -457,7 +469,36 @@ fn classify(qp: &QpProblem) -> Result<Parsed, &'static str> {
     Ok(Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full: k, slack_of: Vec::new() })
 }
 
+impl Stage {
+    /// self = o, reusing self's buffers (a derived `clone_from` would allocate anew).
+    fn copy_from(&mut self, o: &Stage) {
+        let Stage { r_diag, r_lin, q_diag, q_lin, a, b, c, zeta_w, zeta_lin, iota_lin, iota_diag, iota_fixed, rows } =
+            o;
+        (self.r_diag, self.r_lin, self.q_diag, self.q_lin) = (*r_diag, *r_lin, *q_diag, *q_lin);
+        (self.a, self.b, self.c, self.zeta_w, self.zeta_lin) = (*a, *b, *c, *zeta_w, *zeta_lin);
+        self.iota_lin.clone_from(iota_lin);
+        self.iota_diag.clone_from(iota_diag);
+        self.iota_fixed.clone_from(iota_fixed);
+        self.rows.clone_from(rows);
+    }
+}
+
 impl Parsed {
+    /// self = o, reusing self's buffers.
+    pub(super) fn copy_from(&mut self, o: &Parsed) {
+        let Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full, slack_of } = o;
+        (self.h, self.k, self.term_e, self.term_rhs, self.k_full) = (*h, *k, *term_e, *term_rhs, *k_full);
+        self.stages.truncate(stages.len());
+        for (d, s) in self.stages.iter_mut().zip(stages) {
+            d.copy_from(s);
+        }
+        let n = self.stages.len();
+        self.stages.extend(stages[n..].iter().cloned());
+        self.rows.clone_from(rows);
+        self.rhs.clone_from(rhs);
+        self.slack_of.clone_from(slack_of);
+    }
+
     /// The QP slack index of slack `l` of stage `t`.
     pub(super) fn qp_slack(&self, t: usize, l: usize) -> Option<usize> {
         if self.slack_of.is_empty() {
