@@ -121,6 +121,8 @@ pub struct StructuredSolver {
     /// The structure of the last sparsity pattern seen, and the buffer its QPs are read into.
     plan: Option<Plan>,
     full: Parsed,
+    /// The buffer of the problem with the left-out rows removed.
+    sub: Parsed,
 }
 
 /// x_t = A x_{t-1} + B u_{t-1} + c from x_0 = 0 (the measured state sits in c_1).
@@ -343,13 +345,13 @@ impl StructuredSolver {
         prune_bounds(full, &free_slack, self.settings.bound_prune_fraction, &mut keep);
         let mut iterations = 0;
         loop {
-            let (sub, _) = full.subset(&keep);
+            let mut sub = std::mem::take(&mut self.sub);
+            full.subset_into(&keep, &mut sub);
             let (status, it) = ipm::run(&mut self.ws, &sub, &self.settings);
+            let x = status.is_usable().then(|| Self::full_vector(&sub, &self.ws.u, &self.ws.x, &self.ws.iota, qp.n));
+            self.sub = sub;
             iterations += it;
-            if !status.is_usable() {
-                return Self::fail(qp, status, iterations);
-            }
-            let x = Self::full_vector(&sub, &self.ws.u, &self.ws.x, &self.ws.iota, qp.n);
+            let Some(x) = x else { return Self::fail(qp, status, iterations) };
             let (u, xs, iota) = unpack(full, &x);
             let mut added = false;
             let mut families = [[false; 2]; 6];

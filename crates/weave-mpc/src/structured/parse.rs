@@ -508,78 +508,75 @@ impl Parsed {
         }
     }
 
-    /// The problem with only the inequality rows marked in `keep`. A safety row left out takes its
-    /// slack (held at zero) and the slack's sign row with it, and the slacks that remain are
-    /// renumbered per stage (k becomes the largest number kept in a stage; shorter stages are
-    /// padded with slacks held at zero): most safety rows of an MPC QP are far from active, and
-    /// every pass over the slacks then costs only what the kept ones need. Returns the problem
-    /// and, for each kept row, its index in `self.rows`.
-    pub(super) fn subset(&self, keep: &[bool]) -> (Parsed, Vec<usize>) {
+    /// The problem with only the inequality rows marked in `keep`, written into `out` (whose
+    /// buffers are reused). A safety row left out takes its slack (held at zero) and the slack's
+    /// sign row with it, and the slacks that remain are renumbered per stage (k becomes the
+    /// largest number kept in a stage; shorter stages are padded with slacks held at zero): most
+    /// safety rows of an MPC QP are far from active, and every pass over the slacks then costs
+    /// only what the kept ones need.
+    pub(super) fn subset_into(&self, keep: &[bool], out: &mut Parsed) {
         debug_assert!(self.slack_of.is_empty(), "subset of a full problem");
         let (h, k) = (self.h, self.k);
-        let mut kept = vec![vec![false; k]; h + 1];
+        // Per stage and slack: 0 no safety row, 1 a left-out one, 2 a kept one.
+        let mut state = vec![0u8; (h + 1) * k];
         for (r, row) in self.rows.iter().enumerate() {
             if let RowKind::Safety { t, k: l, .. } = *row {
-                kept[t][l] = keep[r];
+                let s = &mut state[t * k + l];
+                *s = (*s).max(if keep[r] { 2 } else { 1 });
             }
         }
         // A slack without a safety row (none in the MPC QP) stays.
-        let mut has_row = vec![vec![false; k]; h + 1];
-        for row in &self.rows {
-            if let RowKind::Safety { t, k: l, .. } = *row {
-                has_row[t][l] = true;
+        out.slack_of.resize_with(h + 1, Vec::new);
+        out.slack_of.truncate(h + 1);
+        for t in 0..=h {
+            let so = &mut out.slack_of[t];
+            so.clear();
+            if t > 0 {
+                so.extend((0..k).filter(|&l| state[t * k + l] != 1));
             }
         }
-        let slack_of: Vec<Vec<usize>> =
-            (0..=h).map(|t| (0..k).filter(|&l| t > 0 && (kept[t][l] || !has_row[t][l])).collect()).collect();
-        let k_sub = slack_of.iter().map(Vec::len).max().unwrap_or(0).max(1);
-        let mut new_index = vec![vec![usize::MAX; k]; h + 1];
-        let mut stages = self.stages.clone();
+        let k_sub = out.slack_of.iter().map(Vec::len).max().unwrap_or(0).max(1);
+        let mut new_index = vec![usize::MAX; (h + 1) * k];
+        out.stages.truncate(h + 1);
+        out.stages.resize_with(h + 1, Stage::default);
         for t in 0..=h {
             let src = &self.stages[t];
-            let s = &mut stages[t];
-            s.iota_lin = vec![0.0; k_sub];
-            s.iota_diag = vec![0.0; k_sub];
-            s.iota_fixed = vec![true; k_sub];
+            let s = &mut out.stages[t];
+            (s.r_diag, s.r_lin, s.q_diag, s.q_lin) = (src.r_diag, src.r_lin, src.q_diag, src.q_lin);
+            (s.a, s.b, s.c, s.zeta_w, s.zeta_lin) = (src.a, src.b, src.c, src.zeta_w, src.zeta_lin);
+            s.iota_lin.clear();
+            s.iota_lin.resize(k_sub, 0.0);
+            s.iota_diag.clear();
+            s.iota_diag.resize(k_sub, 0.0);
+            s.iota_fixed.clear();
+            s.iota_fixed.resize(k_sub, true);
             s.rows.clear();
-            for (n, &l) in slack_of[t].iter().enumerate() {
-                new_index[t][l] = n;
+            for (n, &l) in out.slack_of[t].iter().enumerate() {
+                new_index[t * k + l] = n;
                 s.iota_lin[n] = src.iota_lin[l];
                 s.iota_diag[n] = src.iota_diag[l];
                 s.iota_fixed[n] = src.iota_fixed[l];
             }
         }
-        let mut rows = Vec::new();
-        let mut rhs = Vec::new();
-        let mut index = Vec::new();
+        out.rows.clear();
+        out.rhs.clear();
         for (r, row) in self.rows.iter().enumerate() {
             let (t, mapped) = match *row {
                 RowKind::U { t, .. } | RowKind::X { t, .. } => (t, keep[r].then_some(*row)),
                 RowKind::Safety { t, c, k: l, a } => {
-                    (t, keep[r].then(|| RowKind::Safety { t, c, k: new_index[t][l], a }))
+                    (t, keep[r].then(|| RowKind::Safety { t, c, k: new_index[t * k + l], a }))
                 }
                 RowKind::Iota { t, k: l, a } => {
-                    (t, (new_index[t][l] != usize::MAX).then(|| RowKind::Iota { t, k: new_index[t][l], a }))
+                    let n = new_index[t * k + l];
+                    (t, (n != usize::MAX).then_some(RowKind::Iota { t, k: n, a }))
                 }
             };
             if let Some(m) = mapped {
-                stages[t].rows.push(rows.len());
-                rows.push(m);
-                rhs.push(self.rhs[r]);
-                index.push(r);
+                out.stages[t].rows.push(out.rows.len());
+                out.rows.push(m);
+                out.rhs.push(self.rhs[r]);
             }
         }
-        let sub = Parsed {
-            h,
-            k: k_sub,
-            stages,
-            rows,
-            rhs,
-            term_e: self.term_e,
-            term_rhs: self.term_rhs,
-            k_full: k,
-            slack_of,
-        };
-        (sub, index)
+        (out.h, out.k, out.term_e, out.term_rhs, out.k_full) = (h, k_sub, self.term_e, self.term_rhs, k);
     }
 }
