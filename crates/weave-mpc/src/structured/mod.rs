@@ -121,6 +121,8 @@ pub struct StructuredSolver {
     /// The structure of the last sparsity pattern seen, and the buffer its QPs are read into.
     plan: Option<Plan>,
     full: Parsed,
+    /// Whether `full` holds a problem the plan filled (then only its numbers are rewritten).
+    full_ready: bool,
     /// The buffer of the problem with the left-out rows removed.
     sub: Parsed,
 }
@@ -311,7 +313,9 @@ impl QpSolver for StructuredSolver {
     fn solve(&mut self, qp: &QpProblem) -> QpSolution {
         // The structure is read once per sparsity pattern; each solve then only copies numbers.
         let mut full = std::mem::take(&mut self.full);
-        let cached = self.plan.as_ref().filter(|pl| pl.matches(qp)).map(|pl| pl.fill_into(qp, &mut full));
+        let fresh = !self.full_ready;
+        self.full_ready = false;
+        let cached = self.plan.as_ref().filter(|pl| pl.matches(qp)).map(|pl| pl.fill_into(qp, &mut full, fresh));
         if !matches!(cached, Some(Ok(()))) {
             match Plan::new(qp).and_then(|pl| Ok((pl.fill(qp)?, pl))) {
                 Ok((p, pl)) => {
@@ -323,6 +327,7 @@ impl QpSolver for StructuredSolver {
         }
         let sol = self.solve_full(qp, &full);
         self.full = full;
+        self.full_ready = true;
         sol
     }
 }

@@ -105,6 +105,13 @@ pub(super) struct Plan {
     q_dest: Vec<Dest>,
     a_dest: Vec<Dest>,
     b_dest: Vec<Dest>,
+    /// The numbers of the equality rows (matrix entry or right-hand side index, destination).
+    eq_a: Vec<(u32, Dest)>,
+    eq_b: Vec<(u32, Dest)>,
+    /// Per inequality row (in order), its matrix entries with their slot: 0..4 the u or x
+    /// coefficient, 4 the slack's.
+    ineq_ptr: Vec<u32>,
+    ineq_entries: Vec<(u32, u8)>,
     template: Parsed,
 }
 
@@ -120,10 +127,17 @@ impl Plan {
             q_dest: Vec::new(),
             a_dest: vec![Dest::Must(0.0); qp.a.len()],
             b_dest: vec![Dest::Rhs(0); qp.b.len()],
+            eq_a: Vec::new(),
+            eq_b: Vec::new(),
+            ineq_ptr: vec![0],
+            ineq_entries: Vec::new(),
             template: classify(qp)?,
         };
         record_dests(qp, &mut plan)?;
         zero_numbers(&mut plan.template);
+        let is_row = |d: &Dest| matches!(d, Dest::RowC(..) | Dest::RowA(_) | Dest::Rhs(_));
+        plan.eq_a = plan.a_dest.iter().enumerate().filter(|(_, d)| !is_row(d)).map(|(e, d)| (e as u32, *d)).collect();
+        plan.eq_b = plan.b_dest.iter().enumerate().filter(|(_, d)| !is_row(d)).map(|(r, d)| (r as u32, *d)).collect();
         Ok(plan)
     }
 
@@ -142,26 +156,60 @@ impl Plan {
     /// The problem of `qp` (which must match): the template with the QP's numbers. Errs when a
     /// structural value differs.
     pub(super) fn fill(&self, qp: &QpProblem) -> Result<Parsed, &'static str> {
-        let mut p = self.template.clone();
-        self.fill_into(qp, &mut p)?;
+        let mut p = Parsed::default();
+        self.fill_into(qp, &mut p, true)?;
         Ok(p)
     }
 
-    /// [`Plan::fill`] into `p`, reusing its buffers.
-    pub(super) fn fill_into(&self, qp: &QpProblem, p: &mut Parsed) -> Result<(), &'static str> {
-        p.copy_from(&self.template);
-        let nums = qp.p.iter().map(|e| e.2).zip(&self.p_dest);
-        let nums = nums.chain(qp.q.iter().copied().zip(&self.q_dest));
-        let nums = nums.chain(qp.a.iter().map(|e| e.2).zip(&self.a_dest));
-        for (v, d) in nums.chain(qp.b.iter().copied().zip(&self.b_dest)) {
+    /// [`Plan::fill`] into `p`, reusing its buffers; `fresh`: `p` does not hold a problem this
+    /// plan filled before (it is then copied from the template first).
+    pub(super) fn fill_into(&self, qp: &QpProblem, p: &mut Parsed, fresh: bool) -> Result<(), &'static str> {
+        if fresh {
+            p.copy_from(&self.template);
+        } else {
+            zero_stage_numbers(p);
+        }
+        for (v, d) in qp.p.iter().map(|e| e.2).zip(&self.p_dest).chain(qp.q.iter().copied().zip(&self.q_dest)) {
             apply(p, *d, v)?;
         }
+        for &(e, d) in &self.eq_a {
+            apply(p, d, qp.a[e as usize].2)?;
+        }
+        for &(r, d) in &self.eq_b {
+            apply(p, d, qp.b[r as usize])?;
+        }
+        for (r, row) in p.rows.iter_mut().enumerate() {
+            let entries = &self.ineq_entries[self.ineq_ptr[r] as usize..self.ineq_ptr[r + 1] as usize];
+            let value = |e: u32| qp.a[e as usize].2;
+            match row {
+                RowKind::U { c, .. } => {
+                    *c = [0.0; 2];
+                    entries.iter().for_each(|&(e, slot)| c[slot as usize] += value(e));
+                }
+                RowKind::X { c, .. } => {
+                    *c = [0.0; 4];
+                    entries.iter().for_each(|&(e, slot)| c[slot as usize] += value(e));
+                }
+                RowKind::Safety { c, a, .. } => {
+                    *c = [0.0; 4];
+                    for &(e, slot) in entries {
+                        if slot == 4 {
+                            *a = value(e);
+                        } else {
+                            c[slot as usize] += value(e);
+                        }
+                    }
+                }
+                RowKind::Iota { a, .. } => entries.iter().for_each(|&(e, _)| *a = value(e)),
+            }
+        }
+        p.rhs.copy_from_slice(&qp.b[self.m_eq..]);
         Ok(())
     }
 }
 
-/// Set every number of `p` to zero (the template of a plan keeps the structure only).
-fn zero_numbers(p: &mut Parsed) {
+/// Set every number of the stages to zero.
+fn zero_stage_numbers(p: &mut Parsed) {
     for st in &mut p.stages {
         st.r_diag = [0.0; 2];
         st.r_lin = [0.0; 2];
@@ -175,6 +223,13 @@ fn zero_numbers(p: &mut Parsed) {
         st.iota_lin.iter_mut().for_each(|v| *v = 0.0);
         st.iota_diag.iter_mut().for_each(|v| *v = 0.0);
     }
+    p.term_e = [0.0; 4];
+    p.term_rhs = 0.0;
+}
+
+/// Set every number of `p` to zero (the template of a plan keeps the structure only).
+fn zero_numbers(p: &mut Parsed) {
+    zero_stage_numbers(p);
     for row in &mut p.rows {
         match row {
             RowKind::U { c, .. } => *c = [0.0; 2],
@@ -186,8 +241,7 @@ fn zero_numbers(p: &mut Parsed) {
             RowKind::Iota { a, .. } => *a = 0.0,
         }
     }
-    p.term_e = [0.0; 4];
-    p.term_rhs = 0.0;
+    p.rhs.iter_mut().for_each(|v| *v = 0.0);
 }
 
 fn apply(p: &mut Parsed, d: Dest, v: f64) -> Result<(), &'static str> {
@@ -281,7 +335,13 @@ fn record_dests(qp: &QpProblem, plan: &mut Plan) -> Result<(), &'static str> {
                     Var::Iota(..) => Dest::RowA(ineq),
                     Var::Zeta(_) => return Err("slack-sum entry in an inequality row"),
                 };
+                let slot = match plan.a_dest[e] {
+                    Dest::RowC(_, l) => l,
+                    _ => 4,
+                };
+                plan.ineq_entries.push((e as u32, slot));
             }
+            plan.ineq_ptr.push(plan.ineq_entries.len() as u32);
             plan.b_dest[r] = Dest::Rhs(ineq);
             ineq += 1;
             continue;
