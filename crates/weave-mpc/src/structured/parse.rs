@@ -81,12 +81,8 @@ enum Dest {
     DynB(u32, u8, u8),
     DynA(u32, u8, u8),
     TermE(u8),
-    /// Coefficient `slot` of inequality row `row` (u or x part), or its slack coefficient.
-    RowC(u32, u8),
-    RowA(u32),
     StageC(u32, u8),
     TermRhs,
-    Rhs(u32),
     /// A structural value the solver relies on (the new state's 1 in a dynamics row, the
     /// slack-sum row's 1, -1 and 0).
     Must(f64),
@@ -103,8 +99,7 @@ pub(super) struct Plan {
     a_pattern: Vec<(u32, u32)>,
     p_dest: Vec<Dest>,
     q_dest: Vec<Dest>,
-    a_dest: Vec<Dest>,
-    b_dest: Vec<Dest>,
+    m: usize,
     /// The numbers of the equality rows (matrix entry or right-hand side index, destination).
     eq_a: Vec<(u32, Dest)>,
     eq_b: Vec<(u32, Dest)>,
@@ -125,8 +120,7 @@ impl Plan {
             a_pattern: qp.a.iter().map(|&(i, j, _)| (i as u32, j as u32)).collect(),
             p_dest: Vec::new(),
             q_dest: Vec::new(),
-            a_dest: vec![Dest::Must(0.0); qp.a.len()],
-            b_dest: vec![Dest::Rhs(0); qp.b.len()],
+            m: qp.m(),
             eq_a: Vec::new(),
             eq_b: Vec::new(),
             ineq_ptr: vec![0],
@@ -135,9 +129,6 @@ impl Plan {
         };
         record_dests(qp, &mut plan)?;
         zero_numbers(&mut plan.template);
-        let is_row = |d: &Dest| matches!(d, Dest::RowC(..) | Dest::RowA(_) | Dest::Rhs(_));
-        plan.eq_a = plan.a_dest.iter().enumerate().filter(|(_, d)| !is_row(d)).map(|(e, d)| (e as u32, *d)).collect();
-        plan.eq_b = plan.b_dest.iter().enumerate().filter(|(_, d)| !is_row(d)).map(|(r, d)| (r as u32, *d)).collect();
         Ok(plan)
     }
 
@@ -145,7 +136,7 @@ impl Plan {
     pub(super) fn matches(&self, qp: &QpProblem) -> bool {
         qp.n == self.n
             && qp.m_eq == self.m_eq
-            && qp.b.len() == self.b_dest.len()
+            && qp.b.len() == self.m
             && qp.q.len() == self.q_dest.len()
             && qp.p.len() == self.p_pattern.len()
             && qp.a.len() == self.a_pattern.len()
@@ -258,18 +249,8 @@ fn apply(p: &mut Parsed, d: Dest, v: f64) -> Result<(), &'static str> {
         Dest::DynB(t, i, l) => p.stages[st(t)].b[i as usize][l as usize] -= v,
         Dest::DynA(t, i, l) => p.stages[st(t)].a[i as usize][l as usize] -= v,
         Dest::TermE(i) => p.term_e[i as usize] += v,
-        Dest::RowC(r, slot) => match &mut p.rows[r as usize] {
-            RowKind::U { c, .. } => c[slot as usize] += v,
-            RowKind::X { c, .. } | RowKind::Safety { c, .. } => c[slot as usize] += v,
-            RowKind::Iota { .. } => return Err("coefficient of a slack-only row"),
-        },
-        Dest::RowA(r) => match &mut p.rows[r as usize] {
-            RowKind::Safety { a, .. } | RowKind::Iota { a, .. } => *a = v,
-            _ => return Err("slack coefficient of a row without slack"),
-        },
         Dest::StageC(t, i) => p.stages[st(t)].c[i as usize] = v,
         Dest::TermRhs => p.term_rhs = v,
-        Dest::Rhs(r) => p.rhs[r as usize] = v,
         Dest::Must(m) => {
             if (v - m).abs() > 1e-12 || (m == 0.0 && v != 0.0) {
                 return Err("a structural coefficient changed");
@@ -323,59 +304,49 @@ fn record_dests(qp: &QpProblem, plan: &mut Plan) -> Result<(), &'static str> {
     for (e, &(i, _, _)) in qp.a.iter().enumerate() {
         by_row[i].push(e);
     }
-    let mut ineq = 0u32;
     for r in 0..m {
         let es = &by_row[r];
         if r >= qp.m_eq {
             for &e in es {
-                let (_, j, _) = qp.a[e];
-                plan.a_dest[e] = match var_of(j) {
-                    Var::U(_, l) => Dest::RowC(ineq, u8c(l)),
-                    Var::X(_, l) => Dest::RowC(ineq, u8c(l)),
-                    Var::Iota(..) => Dest::RowA(ineq),
+                let slot = match var_of(qp.a[e].1) {
+                    Var::U(_, l) | Var::X(_, l) => u8c(l),
+                    Var::Iota(..) => 4,
                     Var::Zeta(_) => return Err("slack-sum entry in an inequality row"),
-                };
-                let slot = match plan.a_dest[e] {
-                    Dest::RowC(_, l) => l,
-                    _ => 4,
                 };
                 plan.ineq_entries.push((e as u32, slot));
             }
             plan.ineq_ptr.push(plan.ineq_entries.len() as u32);
-            plan.b_dest[r] = Dest::Rhs(ineq);
-            ineq += 1;
             continue;
         }
+        let mut dest_a = |e: usize, d: Dest| plan.eq_a.push((e as u32, d));
         let has_zeta = es.iter().any(|&e| matches!(var_of(qp.a[e].1), Var::Zeta(_)));
         let dyn_t = es.iter().find_map(|&e| if let Var::U(t, _) = var_of(qp.a[e].1) { Some(t) } else { None });
         if has_zeta {
             for &e in es {
-                plan.a_dest[e] = match var_of(qp.a[e].1) {
-                    Var::Zeta(_) => Dest::Must(1.0),
-                    _ => Dest::Must(-1.0),
-                };
+                dest_a(e, if matches!(var_of(qp.a[e].1), Var::Zeta(_)) { Dest::Must(1.0) } else { Dest::Must(-1.0) });
             }
-            plan.b_dest[r] = Dest::Must(0.0);
+            plan.eq_b.push((r as u32, Dest::Must(0.0)));
         } else if let Some(t) = dyn_t {
             let i = es
                 .iter()
                 .find_map(|&e| if let Var::X(s, i) = var_of(qp.a[e].1) { (s == t).then_some(i) } else { None })
                 .ok_or("dynamics row without a new state")?;
             for &e in es {
-                plan.a_dest[e] = match var_of(qp.a[e].1) {
+                let d = match var_of(qp.a[e].1) {
                     Var::U(_, l) => Dest::DynB(u32c(t), u8c(i), u8c(l)),
                     Var::X(s, _) if s == t => Dest::Must(1.0),
                     Var::X(_, l) => Dest::DynA(u32c(t), u8c(i), u8c(l)),
                     _ => return Err("unexpected dynamics entry"),
                 };
+                dest_a(e, d);
             }
-            plan.b_dest[r] = Dest::StageC(u32c(t), u8c(i));
+            plan.eq_b.push((r as u32, Dest::StageC(u32c(t), u8c(i))));
         } else {
             for &e in es {
                 let Var::X(_, i) = var_of(qp.a[e].1) else { return Err("unexpected terminal entry") };
-                plan.a_dest[e] = Dest::TermE(u8c(i));
+                dest_a(e, Dest::TermE(u8c(i)));
             }
-            plan.b_dest[r] = Dest::TermRhs;
+            plan.eq_b.push((r as u32, Dest::TermRhs));
         }
     }
     Ok(())
