@@ -1,6 +1,7 @@
 //! The `weave` command-line tool.
 
 mod bench_mpc;
+mod calibrate;
 mod predictor;
 mod simulate;
 
@@ -17,6 +18,8 @@ struct Cli {
 enum Cmd {
     /// Run one simulation and write metrics, cumulative counts, aggregates (and trajectories).
     Simulate(simulate::SimulateArgs),
+    /// The human-driven baseline over many seeds beside the paper's 0 % row (runs in parallel).
+    Calibrate(calibrate::CalibrateArgs),
     /// Check a scenario file; names the offending field on error.
     Validate {
         /// Scenario TOML file.
@@ -76,6 +79,7 @@ fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Cmd::Simulate(a) => simulate::simulate(a),
+        Cmd::Calibrate(a) => calibrate::calibrate(a),
         Cmd::Validate { file } => {
             let spec = weave_sim::ScenarioSpec::from_file(&file)?;
             println!(

@@ -44,6 +44,10 @@ fn simulate_writes_outputs_with_the_documented_keys() {
         "scenario",
         "controller",
         "penetration",
+        "misses_hv",
+        "misses_cav",
+        "weaving_vehicles",
+        "miss_share",
     ] {
         assert!(m.get(k).is_some(), "metrics.json lacks {k}");
     }
@@ -114,5 +118,34 @@ fn mpc_controller_and_bench_mpc_report_their_numbers() {
     assert!(text.contains("per QP") && text.contains("per CAV decision") && text.contains("wall end to end"), "{text}");
     let (_, problems) = weave_mpc::record::read_set(&mut std::fs::File::open(&set).unwrap()).unwrap();
     assert!(!problems.is_empty());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn calibrate_prints_the_table_beside_the_paper_and_writes_it() {
+    let dir = std::env::temp_dir().join(format!("weave-cal-{}", std::process::id()));
+    let o = weave().args(["calibrate", "--seeds", "101-102", "--duration", "600", "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("paper (HDM, 0 %)") && text.contains("55.45") && text.contains("1663"), "{text}");
+    assert!(text.contains("mean +- sd") && text.contains("miss share"), "{text}");
+    let csv = std::fs::read_to_string(dir.join("calibration.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(rows[1].starts_with("101,") && rows[2].starts_with("102,"));
+    // The table's numbers are those of the runs: seed 101 equals `weave simulate --seed 101`.
+    let run = dir.join("run101");
+    let st = weave()
+        .args(["simulate", "--seed", "101", "--duration", "600", "--quiet", "--out"])
+        .arg(&run)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("metrics.json")).unwrap()).unwrap();
+    let speed: f64 = rows[1].split(',').nth(1).unwrap().parse().unwrap();
+    assert!((speed - m["space_mean_speed_kmh"].as_f64().unwrap()).abs() < 1e-5);
+    let bad = weave().args(["calibrate", "--seeds", "9-3"]).output().unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--seeds"));
     std::fs::remove_dir_all(&dir).ok();
 }

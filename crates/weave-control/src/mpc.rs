@@ -362,7 +362,7 @@ fn fallback(view: &WorldView<'_>, slot: usize) -> Command {
         .fold(f64::INFINITY, f64::min);
     let target = me.target_lane.filter(|&t| t != me.lane);
     let steer = view.steer_to_lane(slot, target.unwrap_or(me.lane));
-    Command { accel, steer, target_lane: target }
+    Command { accel, steer, target_lane: target, request_lane: None }
 }
 
 trait StateVec {
@@ -423,7 +423,7 @@ impl Controller for MpcController {
                 Some(Plan { states, inputs, target_lane, violation, .. }) => {
                     self.max_violation = self.max_violation.max(violation);
                     mem.plan = Some(states);
-                    Command { accel: inputs[0][0], steer: inputs[0][1], target_lane }
+                    Command { accel: inputs[0][0], steer: inputs[0][1], target_lane, request_lane: None }
                 }
                 None => {
                     self.fallbacks += 1;

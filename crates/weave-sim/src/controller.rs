@@ -16,8 +16,11 @@ pub struct Command {
     pub accel: f64,
     /// Front-wheel steering angle delta_f [rad].
     pub steer: f64,
-    /// Lane-change intention shown to others as the turn signal (None: lane keeping).
+    /// Lane change under way, shown to others as the turn signal (None: lane keeping).
     pub target_lane: Option<u8>,
+    /// Lane the vehicle asks to move into without having started (a turn signal before the
+    /// change); ignored while `target_lane` is set.
+    pub request_lane: Option<u8>,
 }
 
 /// Read-only snapshot handed to controllers.

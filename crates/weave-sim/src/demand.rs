@@ -77,6 +77,13 @@ pub fn sample_driver(d: &DriverSpec, rng: &mut ChaCha8Rng) -> DriverParams {
             threshold: sample(&d.threshold, rng),
             safe_decel: d.safe_decel,
         },
+        // Drawn only when the share is strictly between 0 and 1, so that scenarios without
+        // yielding keep their random sequences.
+        yields: match d.weaving.yield_share {
+            s if s <= 0.0 => false,
+            s if s >= 1.0 => true,
+            s => rng.random::<f64>() < s,
+        },
     }
 }
 

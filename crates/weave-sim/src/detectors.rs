@@ -77,9 +77,35 @@ pub struct EdieAccumulator {
     pub exits: u64,
     /// Misses.
     pub misses: u64,
+    /// Misses of CAVs.
+    pub misses_cav: u64,
+    /// Passages of weaving vehicles (see [`crate::metrics`]).
+    pub weaving: u64,
+    /// Passages of weaving CAVs.
+    pub weaving_cav: u64,
 }
 
 impl EdieAccumulator {
+    /// Add the totals of `other`.
+    pub fn merge(&mut self, other: &EdieAccumulator) {
+        self.ttd += other.ttd;
+        self.tts += other.tts;
+        self.exits += other.exits;
+        self.misses += other.misses;
+        self.misses_cav += other.misses_cav;
+        self.weaving += other.weaving;
+        self.weaving_cav += other.weaving_cav;
+    }
+
+    /// Count one passage of the zone end.
+    pub fn add_exit(&mut self, miss: bool, weaving: bool, cav: bool) {
+        self.exits += 1;
+        self.misses += u64::from(miss);
+        self.misses_cav += u64::from(miss && cav);
+        self.weaving += u64::from(weaving);
+        self.weaving_cav += u64::from(weaving && cav);
+    }
+
     /// Add the part of the move x0 -> x1 (over dt) that lies inside [0, L].
     pub fn add_move(&mut self, x0: f64, x1: f64, dt: f64, zone_len: f64) {
         let (a, b) = (x0.max(0.0), x1.min(zone_len));

@@ -13,6 +13,14 @@
 //! nearest vehicle ahead on the target lane by IDM as well (braking at most b), and when that
 //! vehicle is alongside it drops back by u b into the gap behind it.
 //!
+//! Signalling and yielding. A driver with urgency u > 0 who has not started its change signals
+//! the lane it wants (`requested_lane`). A driver who yields (a share `yield_share` of the
+//! population, drawn per driver) and sees such a request from the nearest vehicle ahead on an
+//! adjacent lane follows that vehicle by IDM as well, when this needs no braking harder than
+//! `yield_decel`, so the gap in front of it opens. With urgency the safe braking limit of a
+//! mandatory change grows from b_safe to `safe_decel_urgent`: drivers accept shorter gaps near the
+//! end of the zone, as real weaving drivers do.
+//!
 //! Car-following takes the most restrictive IDM acceleration over the leaders of every lane the
 //! vehicle occupies (both lanes during a change). When the desired speed drops below the current
 //! speed, the free-road term is limited to the comfortable deceleration b.
@@ -103,9 +111,14 @@ fn choose_lane_change(view: &WorldView<'_>, slot: usize, p: &IdmParams, u: f64) 
             }
         }
         let a = lane_change_accels(view, slot, p, target);
-        let m = &me.driver.mobil;
+        let mut m = me.driver.mobil;
         let (bias, polite) =
             if mandatory { (w.bias + w.bias_urgent * u, m.politeness * (1.0 - u)) } else { (0.0, m.politeness) };
+        if mandatory {
+            if let Some(b_urgent) = w.safe_decel_urgent {
+                m.safe_decel += u * (b_urgent - m.safe_decel);
+            }
+        }
         if !m.is_safe(&a) {
             continue;
         }
@@ -139,6 +152,28 @@ fn gap_seeking_accel(view: &WorldView<'_>, slot: usize, p: &IdmParams, u: f64) -
     }
 }
 
+/// Yielding acceleration of a driver who lets in the nearest vehicle ahead on an adjacent lane
+/// that requests a change into its lane (infinite when there is none, or when opening the gap
+/// would need braking harder than `yield_decel`).
+fn yield_accel(view: &WorldView<'_>, slot: usize, p: &IdmParams) -> f64 {
+    let me = &view.vehicles[slot];
+    let mut accel = f64::INFINITY;
+    for adj in [me.lane.wrapping_sub(1), me.lane + 1] {
+        if adj >= view.road.lanes {
+            continue;
+        }
+        let Some(l) = view.leader(slot, adj) else { continue };
+        if view.vehicles[l].requested_lane != Some(me.lane) {
+            continue;
+        }
+        let a = follow_accel(p, me.state.speed, Some(view.gap(slot, l)));
+        if a >= -view.drivers.weaving.yield_decel {
+            accel = accel.min(a);
+        }
+    }
+    accel
+}
+
 /// The adjacent lane toward the destination lane, if a change is still needed.
 fn toward_destination(view: &WorldView<'_>, me: &Vehicle) -> Option<u8> {
     let e = view.road.destination_lane(me.lane, me.destination);
@@ -169,8 +204,13 @@ pub fn human_command(view: &WorldView<'_>, slot: usize) -> Command {
 
     let (lo, hi) = LaneIndex::occupied_lanes(road, me);
     let mut accel = f64::INFINITY;
+    let mut request = None;
     if target.is_none() && u > 0.0 {
         accel = gap_seeking_accel(view, slot, &p, u);
+        request = toward_destination(view, me).filter(|&t| road.may_change(me.state.x, me.lane, t));
+    }
+    if me.driver.yields {
+        accel = accel.min(yield_accel(view, slot, &p));
     }
     let (lo, hi) = (lo.min(target.unwrap_or(lo)), hi.max(target.unwrap_or(hi)));
     for lane in lo..=hi {
@@ -178,5 +218,5 @@ pub fn human_command(view: &WorldView<'_>, slot: usize) -> Command {
     }
     let fleet = view.fleet;
     let steer = view.steer_to_lane(slot, target.unwrap_or(me.lane));
-    Command { accel: accel.clamp(-fleet.max_brake, fleet.max_accel), steer, target_lane: target }
+    Command { accel: accel.clamp(-fleet.max_brake, fleet.max_accel), steer, target_lane: target, request_lane: request }
 }

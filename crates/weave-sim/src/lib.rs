@@ -20,13 +20,17 @@
 //! | [`index`] | per-lane sorted neighbour index |
 //! | [`collision`] | rectangle overlap test |
 //! | [`detectors`] | Edie aggregates, cumulative counts, cell state |
-//! | [`metrics`] | run metrics and capacity drop |
+//! | [`metrics`] | run metrics (Edie), weaving vehicles and miss share |
+//! | [`capacity`] | breakdown and capacity-drop estimate |
 //! | [`sim`] | the step pipeline and its phase order |
+//! | `insertion` | initial vehicles and insertion of queue heads at the road start |
+//! | [`scripted`] | vehicles on a prescribed speed profile |
 //!
 //! Units are SI inside (m, s, m/s, rad); km/h and veh/h appear only in reports and in the
 //! scenario fields whose names say so.
 
 pub mod bicycle;
+pub mod capacity;
 pub mod collision;
 pub mod controller;
 pub mod demand;
@@ -35,12 +39,14 @@ pub mod driver;
 pub mod error;
 pub mod idm;
 pub mod index;
+mod insertion;
 pub mod lateral;
 pub mod metrics;
 pub mod mobil;
 pub mod output;
 pub mod rng;
 pub mod road;
+pub mod scripted;
 pub mod sim;
 pub mod spec;
 mod validate;

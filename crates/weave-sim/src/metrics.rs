@@ -1,77 +1,26 @@
-//! Run metrics (Edie's definitions over the weaving zone) and the capacity-drop estimate.
+//! Run metrics: Edie's definitions over the weaving zone and the measured period.
 //!
-//! The capacity drop is estimated on 5-minute moving averages of the 1-minute aggregates, which
-//! smooth out the stop-and-go waves of a congested weave. Breakdown is the first minute at which
-//! the averaged space-mean speed falls below `BREAKDOWN_SPEED_KMH`; recovery the first later minute
-//! at which it is back above. The pre-breakdown flow is the mean exit flow of the `PRE_MINUTES`
-//! minutes before breakdown; the discharge flow the mean exit flow from `TRANSITION_MINUTES` after
-//! breakdown until recovery (or the end of the run). The capacity drop is
-//! 1 - discharge / pre-breakdown.
+//! Over the region A = [0, L] x [0, T] (L the weaving-zone length, T the measured duration after
+//! the warm-up, n lanes):
+//!
+//! | metric | definition | unit |
+//! |---|---|---|
+//! | space-mean speed | TTD / TTS over A (all vehicles, HVs and CAVs) | km/h |
+//! | exit flow | passages of the centre of gravity over x = L during [0, T], / (T n) | veh/(lane h) |
+//! | misses | passages over x = L outside the destination lane | veh |
+//! | weaving vehicles | passages over x = L of the two weaving movements (mainline to off-ramp, on-ramp to mainline): the vehicles that needed at least one change across the lane 0/1 border | veh |
+//! | miss share | misses / weaving vehicles | - |
+//!
+//! The exit flow counts every vehicle that leaves the weaving zone, whichever exit it takes
+//! (the off-ramp continues lane 0, the mainline lanes 1 and 2), divided by the three lanes of the
+//! zone. This is the paper's "exit flow of the weaving section" per lane, the quantity its reward
+//! normalises by q_max = 1800 veh/(lane h).
 
 use serde::Serialize;
 
-use crate::detectors::AggregateRow;
-
-/// Averaged speed below which the zone counts as congested [km/h].
-pub const BREAKDOWN_SPEED_KMH: f64 = 60.0;
-/// Width of the moving average [min].
-pub const SMOOTH_MINUTES: usize = 5;
-/// Minutes before the breakdown averaged for the pre-breakdown flow.
-pub const PRE_MINUTES: usize = 10;
-/// Minutes after the breakdown left out of the discharge flow.
-pub const TRANSITION_MINUTES: usize = 3;
-/// Fewest minutes of discharge for an estimate.
-pub const MIN_DISCHARGE_MINUTES: usize = 5;
-
-/// Capacity drop estimated from the 1-minute aggregates.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct CapacityDrop {
-    /// Start of the breakdown minute [s since the end of the warm-up].
-    pub breakdown_time_s: f64,
-    /// Mean exit flow before the breakdown [veh/(h lane)].
-    pub pre_breakdown_flow_veh_per_lane_h: f64,
-    /// Mean exit flow while congested [veh/(h lane)].
-    pub discharge_flow_veh_per_lane_h: f64,
-    /// Relative drop [-].
-    pub capacity_drop: f64,
-    /// Congested minutes averaged in the discharge flow.
-    pub congested_minutes: usize,
-}
-
-/// Find the breakdown and the capacity drop, if the run broke down.
-pub fn capacity_drop(rows: &[AggregateRow]) -> Option<CapacityDrop> {
-    if rows.len() < SMOOTH_MINUTES {
-        return None;
-    }
-    // Trailing moving average of the speed, weighted by the time spent (Edie over 5 minutes).
-    let smooth: Vec<f64> = (0..rows.len())
-        .map(|m| {
-            let w = &rows[m.saturating_sub(SMOOTH_MINUTES - 1)..=m];
-            let tts: f64 = w.iter().map(|r| r.density_veh_km_lane).sum();
-            let ttd: f64 = w.iter().map(|r| r.flow_veh_h_lane).sum();
-            if tts > 0.0 {
-                ttd / tts
-            } else {
-                f64::INFINITY
-            }
-        })
-        .collect();
-    let b = (PRE_MINUTES..rows.len()).find(|&m| smooth[m] < BREAKDOWN_SPEED_KMH)?;
-    let recovery = (b..rows.len()).find(|&m| smooth[m] >= BREAKDOWN_SPEED_KMH).unwrap_or(rows.len());
-    let start = b + TRANSITION_MINUTES;
-    if recovery < start + MIN_DISCHARGE_MINUTES {
-        return None;
-    }
-    let mean = |v: &[AggregateRow]| v.iter().map(|r| r.exit_flow_veh_h_lane).sum::<f64>() / v.len() as f64;
-    let (q_pre, q_dis) = (mean(&rows[b - PRE_MINUTES..b]), mean(&rows[start..recovery]));
-    Some(CapacityDrop {
-        breakdown_time_s: rows[b].t_start_s,
-        pre_breakdown_flow_veh_per_lane_h: q_pre,
-        discharge_flow_veh_per_lane_h: q_dis,
-        capacity_drop: 1.0 - q_dis / q_pre,
-        congested_minutes: recovery - start,
-    })
-}
+use crate::capacity::{capacity_drop, CapacityDrop};
+use crate::controller::Controller;
+use crate::sim::{CollisionEvent, Simulation};
 
 /// Everything written to `metrics.json`.
 #[derive(Clone, Debug, Serialize)]
@@ -88,6 +37,17 @@ pub struct Metrics {
     pub exit_flow_veh_per_lane_h: f64,
     /// Misses in the measured period.
     pub misses: u64,
+    /// Misses of HVs (human-driven and scripted) in the measured period.
+    pub misses_hv: u64,
+    /// Misses of CAVs in the measured period.
+    pub misses_cav: u64,
+    /// Weaving vehicles (needed a change across the lane 0/1 border) that passed the zone end in
+    /// the measured period.
+    pub weaving_vehicles: u64,
+    /// Of those, CAVs.
+    pub weaving_vehicles_cav: u64,
+    /// misses / weaving_vehicles (0 without weaving vehicles) [-].
+    pub miss_share: f64,
     /// Collisions over the whole run (warm-up included).
     pub collisions: u64,
     /// Cumulative since the start of the run (warm-up included).
@@ -106,5 +66,46 @@ pub struct Metrics {
     #[serde(flatten)]
     pub controller_stats: std::collections::BTreeMap<String, f64>,
     /// The first collision events (time [s], ids, x [m]).
-    pub collision_events: Vec<crate::sim::CollisionEvent>,
+    pub collision_events: Vec<CollisionEvent>,
+}
+
+impl Simulation {
+    /// The metrics of the run so far (the measured period covers the full minutes recorded).
+    pub fn metrics(&self, controller: &dyn Controller, wall_seconds: f64) -> Metrics {
+        let mut tot = self.total.clone();
+        tot.merge(&self.minute);
+        let measured = self.time().max(0.0);
+        let hours = measured / 3600.0;
+        Metrics {
+            scenario: self.spec.name.clone(),
+            controller: controller.name().to_string(),
+            penetration: self.spec.fleet.penetration,
+            seed: self.seed,
+            duration_s: measured,
+            warmup_s: self.spec.warmup_s,
+            space_mean_speed_kmh: if tot.tts > 0.0 { tot.ttd / tot.tts * 3.6 } else { 0.0 },
+            exit_flow_veh_per_lane_h: if hours > 0.0 {
+                tot.exits as f64 / hours / f64::from(self.road.lanes)
+            } else {
+                0.0
+            },
+            misses: tot.misses,
+            misses_hv: tot.misses - tot.misses_cav,
+            misses_cav: tot.misses_cav,
+            weaving_vehicles: tot.weaving,
+            weaving_vehicles_cav: tot.weaving_cav,
+            miss_share: if tot.weaving > 0 { tot.misses as f64 / tot.weaving as f64 } else { 0.0 },
+            collisions: self.counters.collisions,
+            arrived: self.counters.arrived,
+            entered: self.counters.entered,
+            departed: self.counters.departed,
+            in_network_end: self.vehicles.len() as u64,
+            queued_end: self.queued(),
+            vehicle_updates: self.vehicle_updates,
+            wall_seconds,
+            capacity: capacity_drop(&self.aggregates),
+            controller_stats: controller.stats().into_iter().collect(),
+            collision_events: self.events.clone(),
+        }
+    }
 }

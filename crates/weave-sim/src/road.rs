@@ -128,6 +128,16 @@ impl Road {
         }
     }
 
+    /// Whether an origin-destination pair is a weaving movement (mainline to off-ramp, on-ramp to
+    /// mainline): one that must change across the lane 0/1 border inside the weaving zone.
+    pub fn is_weaving_movement(&self, origin: Origin, dest: Destination) -> bool {
+        self.auxiliary
+            && matches!(
+                (origin, dest),
+                (Origin::Mainline, Destination::OffRamp) | (Origin::OnRamp, Destination::Mainline)
+            )
+    }
+
     /// Lane changes still needed to reach the destination lane.
     pub fn lanes_to_go(&self, lane: u8, dest: Destination) -> u8 {
         lane.abs_diff(self.destination_lane(lane, dest))

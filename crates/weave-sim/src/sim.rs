@@ -20,16 +20,14 @@ use std::collections::{BTreeSet, VecDeque};
 
 use serde::Serialize;
 
-use crate::bicycle::KinematicState;
 use crate::collision::rectangles_overlap;
 use crate::controller::{Command, Controller, WorldView};
-use crate::demand::{dimensions, generate, sample_driver, Arrival};
+use crate::demand::{generate, Arrival};
 use crate::detectors::{AggregateRow, CellState, Counters, CumulativeRow, EdieAccumulator};
 use crate::driver::human_command;
 use crate::index::LaneIndex;
-use crate::metrics::{capacity_drop, Metrics};
-use crate::rng::{stream, Stream};
-use crate::road::{Destination, Origin, Road};
+use crate::road::{Origin, Road};
+use crate::scripted::scripted_command;
 use crate::spec::ScenarioSpec;
 use crate::vehicle::{Vehicle, VehicleKind};
 
@@ -57,29 +55,29 @@ const MAX_EVENTS: usize = 100;
 
 /// A running simulation.
 pub struct Simulation {
-    spec: ScenarioSpec,
-    road: Road,
-    seed: u64,
-    vehicles: Vec<Vehicle>,
-    index: LaneIndex,
-    arrivals: Vec<Arrival>,
-    next_arrival: usize,
-    queues: [VecDeque<Arrival>; 2],
-    next_id: u32,
-    step: u64,
-    steps_total: u64,
-    scripts: Vec<Vec<[f64; 2]>>,
-    counters: Counters,
-    contacts: BTreeSet<(u32, u32)>,
-    events: Vec<CollisionEvent>,
-    cumulative: Vec<CumulativeRow>,
-    aggregates: Vec<AggregateRow>,
-    minute: EdieAccumulator,
-    total: EdieAccumulator,
-    vehicle_updates: u64,
-    commands: Vec<Command>,
-    cav_slots: Vec<usize>,
-    cav_commands: Vec<Command>,
+    pub(crate) spec: ScenarioSpec,
+    pub(crate) road: Road,
+    pub(crate) seed: u64,
+    pub(crate) vehicles: Vec<Vehicle>,
+    pub(crate) index: LaneIndex,
+    pub(crate) arrivals: Vec<Arrival>,
+    pub(crate) next_arrival: usize,
+    pub(crate) queues: [VecDeque<Arrival>; 2],
+    pub(crate) next_id: u32,
+    pub(crate) step: u64,
+    pub(crate) steps_total: u64,
+    pub(crate) scripts: Vec<Vec<[f64; 2]>>,
+    pub(crate) counters: Counters,
+    pub(crate) contacts: BTreeSet<(u32, u32)>,
+    pub(crate) events: Vec<CollisionEvent>,
+    pub(crate) cumulative: Vec<CumulativeRow>,
+    pub(crate) aggregates: Vec<AggregateRow>,
+    pub(crate) minute: EdieAccumulator,
+    pub(crate) total: EdieAccumulator,
+    pub(crate) vehicle_updates: u64,
+    pub(crate) commands: Vec<Command>,
+    pub(crate) cav_slots: Vec<usize>,
+    pub(crate) cav_commands: Vec<Command>,
 }
 
 impl Simulation {
@@ -119,58 +117,12 @@ impl Simulation {
         sim
     }
 
-    fn place_initial_vehicles(&mut self) {
-        let dims = dimensions(&self.spec.fleet);
-        let mut rng = stream(self.seed, Stream::Initial);
-        let t0 = self.time();
-        let specs: Vec<_> = self
-            .spec
-            .scripted
-            .iter()
-            .map(|s| {
-                (s.lane, s.x_m, s.profile[0][1], VehicleKind::Scripted, Destination::Mainline, Some(s.profile.clone()))
-            })
-            .chain(self.spec.vehicles.iter().map(|v| {
-                let kind = if v.kind == "cav" { VehicleKind::Cav } else { VehicleKind::Hv };
-                let dest = if v.destination == "offramp" { Destination::OffRamp } else { Destination::Mainline };
-                (v.lane, v.x_m, v.speed_mps, kind, dest, None)
-            }))
-            .collect();
-        for (lane, x, speed, kind, destination, profile) in specs {
-            let script = profile.map(|p| {
-                self.scripts.push(p);
-                self.scripts.len() - 1
-            });
-            let v = Vehicle {
-                id: self.next_id,
-                kind,
-                origin: if lane == 0 && self.road.auxiliary { Origin::OnRamp } else { Origin::Mainline },
-                destination,
-                dims,
-                driver: sample_driver(&self.spec.drivers, &mut rng),
-                state: KinematicState { x, y: self.road.lane_centre(lane), heading: 0.0, speed },
-                accel: 0.0,
-                steer: 0.0,
-                lane,
-                target_lane: None,
-                last_change_end: f64::NEG_INFINITY,
-                arrival_time: t0,
-                script,
-                left_weaving_zone: x >= self.road.weaving_end,
-            };
-            self.next_id += 1;
-            self.vehicles.push(v);
-            self.counters.arrived += 1;
-            self.counters.entered += 1;
-        }
-    }
-
     /// Simulation time [s]; negative during the warm-up, 0 at its end.
     pub fn time(&self) -> f64 {
         -self.spec.warmup_s + self.step as f64 * self.spec.dt_s
     }
 
-    fn decision_every(&self) -> u64 {
+    pub(crate) fn decision_every(&self) -> u64 {
         (self.spec.drivers.weaving.decision_interval_s / self.spec.dt_s).round().max(1.0) as u64
     }
 
@@ -298,6 +250,11 @@ impl Simulation {
             v.accel = accel;
             v.steer = steer;
             v.target_lane = c.target_lane.filter(|&t| t < self.road.lanes);
+            v.requested_lane = if v.target_lane.is_some() {
+                None
+            } else {
+                c.request_lane.filter(|&t| t < self.road.lanes && t != v.lane)
+            };
             if measuring {
                 self.minute.add_move(x0, v.state.x, dt, zone);
             }
@@ -335,8 +292,8 @@ impl Simulation {
                     self.counters.misses += 1;
                 }
                 if measuring {
-                    self.minute.exits += 1;
-                    self.minute.misses += u64::from(miss);
+                    let weaving = road.is_weaving_movement(v.origin, v.destination);
+                    self.minute.add_exit(miss, weaving, v.kind == VehicleKind::Cav);
                 }
             }
         }
@@ -359,81 +316,6 @@ impl Simulation {
             self.queues[q].push_back(a.clone());
             self.counters.arrived += 1;
             self.next_arrival += 1;
-        }
-    }
-
-    /// Highest safe insertion speed on `lane` for a driver, or None when there is no room.
-    fn insertion_speed(&self, lane: u8, a: &Arrival) -> Option<f64> {
-        let p = &a.driver.idm;
-        let v_max = p.desired_speed.min(self.road.speed_limit);
-        let Some(l) = self.index.rearmost(lane) else { return Some(v_max) };
-        let lead = &self.vehicles[l];
-        let len = self.spec.fleet.length_m;
-        let gap = lead.state.x - self.road.x_start - 0.5 * (lead.dims.length + len);
-        if gap < p.min_gap + 0.5 {
-            return None;
-        }
-        // The fastest speed, in 10 % steps, at which IDM would not brake harder than b; never
-        // slower than the leader, so that a queue at the origin does not enter at a crawl.
-        let v_min = v_max.min(lead.state.speed);
-        (0..=10)
-            .map(|k| if k == 0 { v_max } else { v_max * f64::from(10 - k) / 10.0 })
-            .filter(|&v| v >= v_min)
-            .find(|&v| p.accel(v, gap, lead.state.speed) >= -p.comfort_decel)
-    }
-
-    fn insert(&mut self) {
-        let road = self.road.clone();
-        for q in 0..2 {
-            let lanes: Vec<u8> = if q == 0 { (road.first_main_lane()..road.lanes).collect() } else { vec![0] };
-            if let Some(a) = self.queues[q].front() {
-                let mut best: Option<(f64, u8)> = None;
-                for &lane in &lanes {
-                    if let Some(v) = self.insertion_speed(lane, a) {
-                        // Off-ramp drivers keep right unless the right lane is much slower.
-                        let score = if a.destination == Destination::OffRamp && lane == road.first_main_lane() {
-                            v * 1.25
-                        } else {
-                            v
-                        };
-                        let rear = self.index.rearmost(lane).map_or(f64::INFINITY, |s| self.vehicles[s].state.x);
-                        if best.is_none_or(|(b, bl)| {
-                            let brear = self.index.rearmost(bl).map_or(f64::INFINITY, |s| self.vehicles[s].state.x);
-                            score > b || (score == b && rear > brear)
-                        }) {
-                            best = Some((score, lane));
-                        }
-                    }
-                }
-                let Some((_, lane)) = best else { continue };
-                let a = self.queues[q].pop_front().expect("head exists");
-                let speed = self.insertion_speed(lane, &a).unwrap_or(0.0);
-                let kind = if a.fleet_draw < self.spec.fleet.penetration { VehicleKind::Cav } else { VehicleKind::Hv };
-                let v = Vehicle {
-                    id: self.next_id,
-                    kind,
-                    origin: a.origin,
-                    destination: a.destination,
-                    dims: dimensions(&self.spec.fleet),
-                    driver: a.driver,
-                    state: KinematicState { x: road.x_start, y: road.lane_centre(lane), heading: 0.0, speed },
-                    accel: 0.0,
-                    steer: 0.0,
-                    lane,
-                    target_lane: None,
-                    last_change_end: f64::NEG_INFINITY,
-                    arrival_time: a.time,
-                    script: None,
-                    left_weaving_zone: false,
-                };
-                self.next_id += 1;
-                self.vehicles.push(v);
-                self.index.push_rear(lane, self.vehicles.len() - 1);
-                self.counters.entered += 1;
-                // One insertion per origin and step: lanes filled in the same step would start
-                // side by side and stay so, which no real traffic does.
-                break;
-            }
         }
     }
 
@@ -466,7 +348,7 @@ impl Simulation {
         self.contacts = now_touching;
     }
 
-    fn record_cumulative(&mut self) {
+    pub(crate) fn record_cumulative(&mut self) {
         let c = self.counters;
         self.cumulative.push(CumulativeRow {
             time_s: self.time(),
@@ -492,10 +374,7 @@ impl Simulation {
         if t > 0.0 && (self.step - warm).is_multiple_of(per_min) {
             let row = self.minute.row(t - 60.0, 60.0, self.road.weaving_end, f64::from(self.road.lanes));
             self.aggregates.push(row);
-            self.total.ttd += self.minute.ttd;
-            self.total.tts += self.minute.tts;
-            self.total.exits += self.minute.exits;
-            self.total.misses += self.minute.misses;
+            self.total.merge(&self.minute);
             self.minute = EdieAccumulator::default();
         }
     }
@@ -519,63 +398,4 @@ impl Simulation {
         }
         cells
     }
-
-    /// The metrics of the run so far (the measured period covers the full minutes recorded).
-    pub fn metrics(&self, controller: &dyn Controller, wall_seconds: f64) -> Metrics {
-        let mut tot = self.total.clone();
-        tot.ttd += self.minute.ttd;
-        tot.tts += self.minute.tts;
-        tot.exits += self.minute.exits;
-        tot.misses += self.minute.misses;
-        let measured = self.time().max(0.0);
-        let hours = measured / 3600.0;
-        Metrics {
-            scenario: self.spec.name.clone(),
-            controller: controller.name().to_string(),
-            penetration: self.spec.fleet.penetration,
-            seed: self.seed,
-            duration_s: measured,
-            warmup_s: self.spec.warmup_s,
-            space_mean_speed_kmh: if tot.tts > 0.0 { tot.ttd / tot.tts * 3.6 } else { 0.0 },
-            exit_flow_veh_per_lane_h: if hours > 0.0 {
-                tot.exits as f64 / hours / f64::from(self.road.lanes)
-            } else {
-                0.0
-            },
-            misses: tot.misses,
-            collisions: self.counters.collisions,
-            arrived: self.counters.arrived,
-            entered: self.counters.entered,
-            departed: self.counters.departed,
-            in_network_end: self.vehicles.len() as u64,
-            queued_end: self.queued(),
-            vehicle_updates: self.vehicle_updates,
-            wall_seconds,
-            capacity: capacity_drop(&self.aggregates),
-            controller_stats: controller.stats().into_iter().collect(),
-            collision_events: self.events.clone(),
-        }
-    }
-}
-
-/// Command of a scripted vehicle: reach the profile's speed at the end of the step, keep the lane.
-fn scripted_command(view: &WorldView<'_>, slot: usize, profile: &[[f64; 2]]) -> Command {
-    let v = &view.vehicles[slot];
-    let t_next = view.time + view.dt - v.arrival_time;
-    let target = speed_at(profile, t_next);
-    let steer = view.steer_to_lane(slot, v.lane);
-    Command { accel: (target - v.state.speed) / view.dt, steer, target_lane: None }
-}
-
-/// Linear interpolation of a (time, speed) profile, held constant outside its range.
-pub fn speed_at(profile: &[[f64; 2]], t: f64) -> f64 {
-    let k = profile.partition_point(|p| p[0] <= t);
-    if k == 0 {
-        return profile[0][1];
-    }
-    if k == profile.len() {
-        return profile[k - 1][1];
-    }
-    let (a, b) = (profile[k - 1], profile[k]);
-    a[1] + (b[1] - a[1]) * (t - a[0]) / (b[0] - a[0])
 }

@@ -209,6 +209,21 @@ pub struct WeavingSpec {
     /// an equal share decides at every step. Car-following is updated every step.
     #[serde(default = "default_decision_interval")]
     pub decision_interval_s: f64,
+    /// MOBIL safe braking limit at full urgency [m/s^2]: b_safe grows linearly with the urgency
+    /// from `drivers.safe_decel` to this value (default: no growth).
+    #[serde(default)]
+    pub safe_decel_urgent: Option<f64>,
+    /// Share of drivers who yield to a vehicle that signals a change into their lane ahead of
+    /// them [-] (default 0: nobody yields).
+    #[serde(default)]
+    pub yield_share: f64,
+    /// Largest deceleration a yielding driver accepts to open the gap [m/s^2].
+    #[serde(default = "default_yield_decel")]
+    pub yield_decel: f64,
+}
+
+fn default_yield_decel() -> f64 {
+    2.0
 }
 
 fn default_decision_interval() -> f64 {

@@ -103,6 +103,11 @@ fn drivers(d: &DriverSpec) -> R {
     in_range("drivers.weaving.slowdown", w.slowdown, 0.0, 0.9)?;
     non_negative("drivers.weaving.cooldown_s", w.cooldown_s)?;
     positive("drivers.weaving.decision_interval_s", w.decision_interval_s)?;
+    if let Some(b) = w.safe_decel_urgent {
+        in_range("drivers.weaving.safe_decel_urgent", b, d.safe_decel, 9.0)?;
+    }
+    in_range("drivers.weaving.yield_share", w.yield_share, 0.0, 1.0)?;
+    positive("drivers.weaving.yield_decel", w.yield_decel)?;
     let l = &d.lateral;
     positive("drivers.lateral.k_lateral", l.k_lateral)?;
     positive("drivers.lateral.max_lateral_speed", l.max_lateral_speed)?;

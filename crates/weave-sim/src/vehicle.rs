@@ -42,6 +42,8 @@ pub struct Dimensions {
 pub struct DriverParams {
     pub idm: IdmParams,
     pub mobil: MobilParams,
+    /// Whether the driver yields to a vehicle that signals a change into its lane ahead of it.
+    pub yields: bool,
 }
 
 /// A vehicle on the road.
@@ -61,8 +63,11 @@ pub struct Vehicle {
     pub steer: f64,
     /// Lane that contains the centre of gravity.
     pub lane: u8,
-    /// Signalled lane change: the lane the vehicle is moving to (the turn signal).
+    /// Lane change under way: the lane the vehicle is moving to (shown by the turn signal).
     pub target_lane: Option<u8>,
+    /// Lane the vehicle asks to move into but has not started to (shown by the turn signal too,
+    /// so that drivers behind on that lane may yield).
+    pub requested_lane: Option<u8>,
     /// Time at which the last lane change ended [s].
     pub last_change_end: f64,
     /// Time the vehicle arrived at its origin (entered the vertical queue) [s].
@@ -83,9 +88,9 @@ impl Vehicle {
         0.5 * self.dims.length * s.abs() + 0.5 * self.dims.width * c.abs()
     }
 
-    /// Turn signal: -1 right, +1 left, 0 off.
+    /// Turn signal: -1 right, +1 left, 0 off; on during a change and while one is requested.
     pub fn turn_signal(&self) -> i8 {
-        match self.target_lane {
+        match self.target_lane.or(self.requested_lane) {
             Some(t) if t > self.lane => 1,
             Some(t) if t < self.lane => -1,
             _ => 0,
