@@ -33,8 +33,8 @@ pub struct DatasetArgs {
     /// Small dataset (6 short scenarios) for tests and trials.
     #[arg(long)]
     pub quick: bool,
-    /// Master seed of the scenario draws.
-    #[arg(long, default_value_t = 1)]
+    /// Master seed of the scenario draws (seeds 1-5 are kept for testing).
+    #[arg(long, default_value_t = 100)]
     pub seed: u64,
     /// Controller of the CAVs while recording (hdm, mpc).
     #[arg(long, default_value = "hdm")]

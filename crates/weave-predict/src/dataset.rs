@@ -39,7 +39,7 @@ const MAGIC: &[u8; 8] = b"WEAVEPD1";
 pub struct DatasetConfig {
     /// Number of scenarios (100).
     pub scenarios: usize,
-    /// Master seed of the scenario draws (1).
+    /// Master seed of the scenario draws (100: seeds 1-5 are the test seeds of every reported table).
     pub seed: u64,
     /// Warm-up before sampling starts [s] (120).
     pub warmup_s: f64,
@@ -47,7 +47,8 @@ pub struct DatasetConfig {
     pub duration_s: f64,
     /// Steps between samples of a CAV (5, i.e. 1 s).
     pub sample_every: u64,
-    /// Range of the constant total demand [veh/h] (2500-5200).
+    /// Range of the constant total demand [veh/h] (3000-6300: from free flow to above the default
+    /// scenario's peak of 6040, so that congested weaving is in the data).
     pub demand_veh_h: [f64; 2],
     /// Range of the CAV penetration rate [-] (0.2-1.0).
     pub penetration: [f64; 2],
@@ -59,11 +60,11 @@ impl Default for DatasetConfig {
     fn default() -> Self {
         Self {
             scenarios: 100,
-            seed: 1,
+            seed: 100,
             warmup_s: 120.0,
             duration_s: 260.0,
             sample_every: 5,
-            demand_veh_h: [2500.0, 5200.0],
+            demand_veh_h: [3000.0, 6300.0],
             penetration: [0.2, 1.0],
             controller: "hdm".into(),
         }

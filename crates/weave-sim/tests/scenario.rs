@@ -42,7 +42,7 @@ fn nan_is_named() {
 
 #[test]
 fn bad_distribution_and_shares_are_named() {
-    let e = with("min = 0.9, max = 1.5", "min = 1.9, max = 1.5").unwrap_err();
+    let e = with("min = 0.6, max = 1.1", "min = 1.9, max = 1.1").unwrap_err();
     assert_eq!(e.field(), "drivers.time_gap_s.max", "{e}");
     let e = with("ff = 0.60", "ff = 0.70").unwrap_err();
     assert_eq!(e.field(), "demand.od", "{e}");
@@ -58,4 +58,17 @@ fn wrong_type_and_garbage_do_not_panic() {
     assert!(e.to_string().contains("dt_s"), "{e}");
     assert!(ScenarioSpec::from_toml("this is not toml = = =").is_err());
     assert!(ScenarioSpec::from_toml("").is_err());
+}
+
+#[test]
+fn bad_weaving_cooperation_settings_are_named() {
+    let e = with("yield_share = 1.0", "yield_share = 1.5").unwrap_err();
+    assert_eq!(e.field(), "drivers.weaving.yield_share", "{e}");
+    let e = with("yield_decel = 2.5", "yield_decel = 0.0").unwrap_err();
+    assert_eq!(e.field(), "drivers.weaving.yield_decel", "{e}");
+    // Urgent gap acceptance may only loosen the safe braking limit, never tighten it.
+    let e = with("safe_decel_urgent = 8.0", "safe_decel_urgent = 3.0").unwrap_err();
+    assert_eq!(e.field(), "drivers.weaving.safe_decel_urgent", "{e}");
+    let e = with("yield_share = 1.0", "yield_sahre = 1.0").unwrap_err();
+    assert!(e.to_string().contains("yield_sahre"), "{e}");
 }

@@ -162,7 +162,8 @@ fn platoon_follows_the_scripted_leader_without_collision() {
         let vs = sim.vehicles();
         // The leader follows its profile exactly.
         assert!(
-            (vs[0].state.speed - weave_sim::sim::speed_at(&sim.spec().scripted[0].profile, sim.time())).abs() < 1e-9
+            (vs[0].state.speed - weave_sim::scripted::speed_at(&sim.spec().scripted[0].profile, sim.time())).abs()
+                < 1e-9
         );
         for w in vs.windows(2) {
             min_gap = min_gap.min(w[1].gap_to(&w[0]));
