@@ -16,7 +16,6 @@ use crate::vehicle::{Vehicle, VehicleKind};
 
 impl Simulation {
     pub(crate) fn place_initial_vehicles(&mut self) {
-        let dims = dimensions(&self.spec.fleet);
         let mut rng = stream(self.seed, Stream::Initial);
         let t0 = self.time();
         let specs: Vec<_> = self
@@ -37,26 +36,10 @@ impl Simulation {
                 self.scripts.push(p);
                 self.scripts.len() - 1
             });
-            let v = Vehicle {
-                id: self.next_id,
-                kind,
-                origin: if lane == 0 && self.road.auxiliary { Origin::OnRamp } else { Origin::Mainline },
-                destination,
-                dims,
-                driver: sample_driver(&self.spec.drivers, &mut rng),
-                state: KinematicState { x, y: self.road.lane_centre(lane), heading: 0.0, speed },
-                accel: 0.0,
-                steer: 0.0,
-                lane,
-                target_lane: None,
-                requested_lane: None,
-                last_change_end: f64::NEG_INFINITY,
-                arrival_time: t0,
-                script,
-                left_weaving_zone: x >= self.road.weaving_end,
-            };
-            self.next_id += 1;
-            self.vehicles.push(v);
+            let origin = if lane == 0 && self.road.auxiliary { Origin::OnRamp } else { Origin::Mainline };
+            let driver = sample_driver(&self.spec.drivers, &mut rng);
+            let trip = Arrival { time: t0, origin, destination, driver, fleet_draw: 0.0 };
+            self.place(&trip, kind, lane, x, speed, script);
             self.counters.arrived += 1;
             self.counters.entered += 1;
         }
@@ -109,26 +92,7 @@ impl Simulation {
                 let a = self.queues[q].pop_front().expect("head exists");
                 let speed = self.insertion_speed(lane, &a).unwrap_or(0.0);
                 let kind = if a.fleet_draw < self.spec.fleet.penetration { VehicleKind::Cav } else { VehicleKind::Hv };
-                let v = Vehicle {
-                    id: self.next_id,
-                    kind,
-                    origin: a.origin,
-                    destination: a.destination,
-                    dims: dimensions(&self.spec.fleet),
-                    driver: a.driver,
-                    state: KinematicState { x: road.x_start, y: road.lane_centre(lane), heading: 0.0, speed },
-                    accel: 0.0,
-                    steer: 0.0,
-                    lane,
-                    target_lane: None,
-                    requested_lane: None,
-                    last_change_end: f64::NEG_INFINITY,
-                    arrival_time: a.time,
-                    script: None,
-                    left_weaving_zone: false,
-                };
-                self.next_id += 1;
-                self.vehicles.push(v);
+                self.place(&a, kind, lane, road.x_start, speed, None);
                 self.index.push_rear(lane, self.vehicles.len() - 1);
                 self.counters.entered += 1;
                 // One insertion per origin and step: lanes filled in the same step would start
@@ -136,5 +100,29 @@ impl Simulation {
                 break;
             }
         }
+    }
+
+    /// Put a new lane-keeping vehicle of trip `a` on the road at (lane centre, x) and give it the
+    /// next id.
+    fn place(&mut self, a: &Arrival, kind: VehicleKind, lane: u8, x: f64, speed: f64, script: Option<usize>) {
+        self.vehicles.push(Vehicle {
+            id: self.next_id,
+            kind,
+            origin: a.origin,
+            destination: a.destination,
+            dims: dimensions(&self.spec.fleet),
+            driver: a.driver,
+            state: KinematicState { x, y: self.road.lane_centre(lane), heading: 0.0, speed },
+            accel: 0.0,
+            steer: 0.0,
+            lane,
+            target_lane: None,
+            requested_lane: None,
+            last_change_end: f64::NEG_INFINITY,
+            arrival_time: a.time,
+            script,
+            left_weaving_zone: x >= self.road.weaving_end,
+        });
+        self.next_id += 1;
     }
 }
