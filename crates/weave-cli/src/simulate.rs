@@ -26,6 +26,10 @@ pub struct SimulateArgs {
     /// QP solver of the MPC (structured, clarabel).
     #[arg(long, default_value = "structured")]
     pub qp_solver: weave_mpc::SolverKind,
+    /// MPC formulation: weave (ours: urgency, gap seeking, V2V gap opening) or paper (the
+    /// paper's plain formulation).
+    #[arg(long, default_value = "weave")]
+    pub mpc_variant: weave_control::MpcVariant,
     /// CAV penetration rate in [0, 1] (overrides the scenario).
     #[arg(long)]
     pub penetration: Option<f64>,
@@ -82,8 +86,9 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     } else {
         Box::new(weave_control::ConstantVelocity)
     };
+    let mpc_settings = weave_control::MpcSettings { solver: a.qp_solver, variant: a.mpc_variant, ..Default::default() };
     let mut controller =
-        weave_control::build_with_predictor(&a.controller, a.qp_solver, predictor).map_err(anyhow::Error::msg)?;
+        weave_control::build_with_predictor(&a.controller, mpc_settings, predictor).map_err(anyhow::Error::msg)?;
     let mut sim = Simulation::new(spec, a.seed);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };

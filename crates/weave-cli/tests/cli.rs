@@ -111,6 +111,26 @@ fn mpc_controller_and_bench_mpc_report_their_numbers() {
         assert!(m.get(k).is_some(), "metrics.json lacks {k}");
     }
     assert!(m["mpc_solves"].as_f64().unwrap() > 0.0);
+    assert_eq!(m["controller"], "mpc");
+    assert!(m.get("misses_cav").is_some() && m.get("misses_hv").is_some());
+    let st = weave()
+        .args(["simulate", "--controller", "mpc", "--mpc-variant", "paper", "--penetration", "0.5", "--duration", "2"])
+        .args(["--quiet", "--scenario"])
+        .arg(&sc)
+        .arg("--out")
+        .arg(dir.join("paper"))
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("paper/metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["controller"], "mpc-paper");
+    let bad = weave().args(["simulate", "--controller", "mpc", "--mpc-variant", "plain", "--quiet"]).output().unwrap();
+    assert!(!bad.status.success());
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("unknown MPC variant"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
     let set = dir.join("qps.bin");
     let o = weave().args(["bench", "mpc", "--duration", "1", "--warmup", "6", "--out"]).arg(&set).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -8,7 +8,11 @@
 //! Cost (constant terms kept in [`Layout::constant`] so that two decisions compare on full cost):
 //!
 //! J = a_eff sum_t |u_t|^2 + sum_t chi^t zeta_t^2 + a_x (p_x,P - p^_x)^2 + a_y (p_y,P - p_y,d)^2
-//!     + a_vel sum_t (v_t - v_f)^2
+//!     + a_vel sum_t (v_t - v_d)^2
+//!
+//! where v_d is the target speed: the free-flow speed v_f in the paper's formulation; the
+//! controller may lower it (a CAV seeking or opening a gap for a lane change). The terms are
+//! scaled by v_f whatever the target, so the weights keep their meaning.
 //!
 //! Constraints: the linear dynamics from x_0; zeta_t = sum of the step's slacks; the terminal
 //! lateral position p_y,P at the centre of the kept or target lane; bounds on inputs, speed,
@@ -134,8 +138,10 @@ pub struct LaneProblem {
     pub px_hat: f64,
     /// Centre of the destination lane [m].
     pub y_dest: f64,
-    /// Free-flow speed v_f [m/s].
+    /// Free-flow speed v_f [m/s], the scale of the speed and longitudinal terms.
     pub v_free: f64,
+    /// Target speed v_d of the speed attraction [m/s] (v_f in the paper's formulation).
+    pub v_target: f64,
     /// Reference states for steps 1..=P (previous plan shifted, or constant speed).
     pub reference: Vec<[f64; 4]>,
     pub neighbours: Vec<Neighbour>,
@@ -204,7 +210,7 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     let lay = Layout {
         horizon: h,
         neighbours: m,
-        constant: ex * p.px_hat * p.px_hat + ey * p.y_dest * p.y_dest + ev * h as f64 * p.v_free * p.v_free,
+        constant: ex * p.px_hat * p.px_hat + ey * p.y_dest * p.y_dest + ev * h as f64 * p.v_target * p.v_target,
     };
     let n = lay.n();
     // At standstill the linearised model has no lateral authority at all (every lateral QP
@@ -221,7 +227,7 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     }
     for t in 1..=h {
         pm.push((lay.x(t, 3), lay.x(t, 3), 2.0 * ev));
-        q[lay.x(t, 3)] -= 2.0 * ev * p.v_free;
+        q[lay.x(t, 3)] -= 2.0 * ev * p.v_target;
         pm.push((lay.zeta(t), lay.zeta(t), 2.0 * p.config.chi.powi(t as i32)));
     }
     pm.push((lay.x(h, 0), lay.x(h, 0), 2.0 * ex));

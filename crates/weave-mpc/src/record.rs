@@ -5,12 +5,12 @@
 //!
 //! | bytes | content |
 //! |---|---|
-//! | 8 | magic `WEAVEQP1` |
+//! | 8 | magic `WEAVEQP2` (`WEAVEQP1` files, written before the target speed existed, are still read) |
 //! | 4 + k | u32 length k, then k bytes of UTF-8 header text (generating command, seed) |
 //! | repeated | u32 length L, then L bytes of one problem record |
 //!
 //! A problem record: f64 x0[4], lf, lr, y_terminal, y_min, y_max, v_max, u_min[2], u_max[2],
-//! px_hat, y_dest, v_free; weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
+//! px_hat, y_dest, v_free, v_target (absent in `WEAVEQP1`: there it equals v_free); weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
 //! dt, chi, circle_radius, margin, time_gap_leader, time_gap_follower, max_heading, lane_width; P reference states f64[4]; u32
 //! neighbour count, then per neighbour u8 role (0 leader, 1 follower, 2 side), f64 speed, lf, lr,
 //! and P f64[3] trajectory points.
@@ -19,7 +19,9 @@ use std::io::{self, Read, Write};
 
 use crate::formulation::{LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
 
-const MAGIC: &[u8; 8] = b"WEAVEQP1";
+const MAGIC: &[u8; 8] = b"WEAVEQP2";
+/// The first format, without the target speed.
+const MAGIC_V1: &[u8; 8] = b"WEAVEQP1";
 
 struct Enc(Vec<u8>);
 impl Enc {
@@ -60,7 +62,7 @@ fn encode(p: &LaneProblem) -> Vec<u8> {
     for v in [p.lf, p.lr, p.y_terminal, p.y_min, p.y_max, p.v_max, p.u_min[0], p.u_min[1], p.u_max[0], p.u_max[1]] {
         e.f(v);
     }
-    for v in [p.px_hat, p.y_dest, p.v_free] {
+    for v in [p.px_hat, p.y_dest, p.v_free, p.v_target] {
         e.f(v);
     }
     let w = p.weights;
@@ -98,13 +100,14 @@ fn encode(p: &LaneProblem) -> Vec<u8> {
     e.0
 }
 
-fn decode(bytes: &[u8]) -> io::Result<LaneProblem> {
+fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
     let mut d = Dec(bytes);
     let x0 = [d.f()?, d.f()?, d.f()?, d.f()?];
     let (lf, lr, y_terminal, y_min, y_max, v_max) = (d.f()?, d.f()?, d.f()?, d.f()?, d.f()?, d.f()?);
     let u_min = [d.f()?, d.f()?];
     let u_max = [d.f()?, d.f()?];
     let (px_hat, y_dest, v_free) = (d.f()?, d.f()?, d.f()?);
+    let v_target = if version >= 2 { d.f()? } else { v_free };
     let weights = MpcWeights { effort: d.f()?, exit_x: d.f()?, exit_y: d.f()?, vel: d.f()?, acc: d.f()? };
     let horizon = d.u()? as usize;
     let config = MpcConfig {
@@ -151,6 +154,7 @@ fn decode(bytes: &[u8]) -> io::Result<LaneProblem> {
         px_hat,
         y_dest,
         v_free,
+        v_target,
         reference,
         neighbours,
         weights,
@@ -176,15 +180,17 @@ pub fn read_set(r: &mut impl Read) -> io::Result<(String, Vec<LaneProblem>)> {
     let mut all = Vec::new();
     r.read_to_end(&mut all)?;
     let mut d = Dec(&all);
-    if d.take(8)? != MAGIC {
-        return Err(io::Error::new(io::ErrorKind::InvalidData, "not a weave QP set (bad magic)"));
-    }
+    let version = match d.take(8)? {
+        m if m == MAGIC => 2,
+        m if m == MAGIC_V1 => 1,
+        _ => return Err(io::Error::new(io::ErrorKind::InvalidData, "not a weave QP set (bad magic)")),
+    };
     let k = d.u()? as usize;
     let header = String::from_utf8(d.take(k)?.to_vec()).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))?;
     let mut problems = Vec::new();
     while !d.0.is_empty() {
         let l = d.u()? as usize;
-        problems.push(decode(d.take(l)?)?);
+        problems.push(decode(d.take(l)?, version)?);
     }
     Ok((header, problems))
 }

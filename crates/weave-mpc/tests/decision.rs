@@ -19,6 +19,7 @@ fn problem(y_terminal: f64, y_max: f64) -> LaneProblem {
         px_hat: 27.78 * 3.2,
         y_dest: 5.625,
         v_free: 27.78,
+        v_target: 27.78,
         reference: constant_speed_reference(x0, c.horizon, c.dt),
         neighbours: vec![Neighbour {
             traj: vec![[25.0, 1.875, 0.0]; 16],

@@ -17,6 +17,7 @@ fn lone(x0: [f64; 4], y_terminal: f64) -> LaneProblem {
         px_hat: x0[0] + 27.78 * c.dt * c.horizon as f64,
         y_dest: y_terminal,
         v_free: 27.78,
+        v_target: 27.78,
         reference: constant_speed_reference(x0, c.horizon, c.dt),
         neighbours: vec![],
         weights: MpcWeights::CONVENTIONAL,

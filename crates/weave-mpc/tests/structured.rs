@@ -47,6 +47,7 @@ fn random_problem(rng: &mut ChaCha8Rng) -> LaneProblem {
         px_hat: x0[0] + 27.78 * 3.2,
         y_dest: (lane + 1.5) * 3.75,
         v_free: 27.78,
+        v_target: 27.78,
         reference: constant_speed_reference(x0, c.horizon, c.dt),
         neighbours,
         weights,

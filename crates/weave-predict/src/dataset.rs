@@ -244,7 +244,7 @@ pub fn scenario_spec(cfg: &DatasetConfig, d: &ScenarioDraw) -> ScenarioSpec {
 pub fn scenario_samples(cfg: &DatasetConfig, d: &ScenarioDraw) -> Result<Vec<f32>, PredictError> {
     let spec = scenario_spec(cfg, d);
     spec.validate().map_err(|e| PredictError::Config { field: "scenario".into(), why: e.to_string() })?;
-    let mut controller = weave_control::build(&cfg.controller, weave_mpc::SolverKind::Structured)
+    let mut controller = weave_control::build(&cfg.controller, weave_control::MpcSettings::default())
         .map_err(|why| PredictError::Config { field: "controller".into(), why })?;
     let mut sim = Simulation::new(spec, d.seed);
     let mut tracks = Tracks::complete();

@@ -59,7 +59,7 @@ fn predictions_are_the_models_where_it_applies_and_constant_velocity_elsewhere()
 #[test]
 fn mpc_with_the_learned_predictor_drives_the_peak_without_collisions() {
     let predictor = Box::new(LearnedPredictor::shipped().unwrap());
-    let mut c = weave_control::build_with_predictor("mpc", weave_mpc::SolverKind::Structured, predictor).unwrap();
+    let mut c = weave_control::build_with_predictor("mpc", weave_control::MpcSettings::default(), predictor).unwrap();
     let mut sim = Simulation::new(peak(0.6, 20.0), 1);
     sim.run(c.as_mut(), |_| {});
     let m = sim.metrics(c.as_ref(), 1.0);

@@ -1,0 +1,406 @@
+//! Exits: urgency, gap seeking, gap opening and exclusive gap claims (the `weave` variant).
+//!
+//! The paper's formulation attracts a CAV to its destination lane with a fixed weight and
+//! otherwise drives it at the free-flow speed. In dense traffic where every CAV holds the same
+//! speed, a CAV beside a platoon on its target lane keeps its relative position and never meets
+//! a gap. This module decides, once per step for all CAVs, what each one does about its exit.
+//!
+//! | symbol | meaning | unit |
+//! |---|---|---|
+//! | n | lane changes still to make toward the destination lane | - |
+//! | d | distance to the end of the weaving zone | m |
+//! | D | `urgency_distance_m` | m |
+//! | u | urgency, clamp(1 - d / (n D), 0, 1) | - |
+//! | F, L | follower and leader bounding a gap on the target lane t (either may be absent) | - |
+//! | d_0 | circle clearance 2 r + margin of the QP | m |
+//! | tau_l, tau_f | time gaps toward leader and follower of a change, times (1 - s u) | s |
+//! | [x_lo, x_hi] | window of ego positions that satisfy the QP's gap to F and L | m |
+//! | x* | the target position in the gap, v_g the gap's speed | m, m/s |
+//!
+//! **Urgency** (the paper only says that it grows toward the zone end) follows the human drivers'
+//! law: u = clamp(1 - d / (n D), 0, 1). It multiplies the exit-y weight by (1 + k_y u) and shrinks
+//! the time gaps of a change by (1 - s u): near the end a CAV accepts a shorter gap, as people do.
+//!
+//! **Gap seeking.** A CAV that must change lanes (from `seek_ahead_m` before the zone on) looks
+//! at every gap on the target lane within the sensing range, not only the nearest pair. The
+//! window of a gap is x_lo = x_F + l_f,F + l_r + d_0 + tau_f v_F and
+//! x_hi = x_L - l_r,L - l_f - d_0 - tau_l v_L (the circle geometry of the QP's constraints). An
+//! open gap (x_lo <= x_hi) has its target x* at the nearest point of the window; a closed one
+//! has x* = x_hi and must be opened by its follower. The time to reach x* with a relative speed of
+//! at most dv(u) (interpolated in `seek_dv_mps`, never above the speed limit) and a relative
+//! acceleration `seek_accel` is T_a; the time to open a closed gap by `open_dv_mps` is T_o
+//! (doubled when F is a human driver, who may not yield). A gap is reachable when the CAV's own
+//! leader leaves room there and the change can end before the zone does (less 150 m per further
+//! change); the cheapest max(T_a, T_o) wins. The keep plan then tracks the target speed
+//! v_g + clamp(k_p (x* - x), -dv, dv), and the CAV signals its request (HVs who yield open
+//! the gap as they do for each other).
+//!
+//! **Claims.** Seekers choose in order of urgency (then position, then id); a gap, named by its
+//! lane and the ids of F and L, goes to at most one CAV per step. A CAV whose change QP would
+//! enter a gap that another CAV claims does not solve the change. A CAV keeps its previous claim
+//! unless another gap is clearly cheaper (factor `CLAIM_HYSTERESIS`), so that it does not hop.
+//!
+//! **Gap opening (V2V).** The follower F of a claimed gap, when it is a CAV keeping its lane and
+//! the claimant is no more than a car length behind it, lowers its target speed to
+//! v_R + clamp(k_o (s - tau_f v_F), -`open_dv_mps`, 0), where s is the circle clearance from F to
+//! the claimant R and v_R the claimant's speed, while s < tau_f v_F + `OPEN_BUFFER_M`: it drops
+//! back gently until the claimant fits, then holds the distance. Its
+//! QP still keeps every safety constraint. With `yield_to_hvs` a CAV does the same for the nearest
+//! human driver ahead on an adjacent lane who signals a change into its lane.
+
+use std::collections::BTreeMap;
+
+use weave_sim::{Vehicle, VehicleKind, WorldView};
+
+use super::settings::{ExitConfig, MpcSettings};
+
+/// A gap: target lane, id of its follower and of its leader (`NO_ID` when absent).
+pub(crate) type GapKey = (u8, u32, u32);
+
+const NO_ID: u32 = u32::MAX;
+
+/// A previously claimed gap must cost more than this factor times a new one to be given up.
+pub const CLAIM_HYSTERESIS: f64 = 0.7;
+
+/// Whether a change in front of a CAV asks for the CAV's leader time gap (see `problem`).
+pub const CAV_FOLLOWER_KEEPS_LEADER_GAP: bool = false;
+
+/// Time a lane change takes, for the deadline of gap seeking [s].
+pub const CHANGE_TIME_S: f64 = 3.0;
+
+/// Road kept free per further lane change after this one, for the deadline [m].
+pub const FURTHER_CHANGE_M: f64 = 150.0;
+
+/// A yielder holds its distance to the requester once the clearance exceeds the need by less
+/// than this; beyond it, it drives on [m].
+pub const OPEN_BUFFER_M: f64 = 10.0;
+
+/// Room a yielder adds to the requester's need, so that the opened window has some width [m].
+pub const OPEN_MARGIN_M: f64 = 2.0;
+
+/// What one CAV does about its exit this step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ExitPlan {
+    /// Urgency u in [0, 1].
+    pub urgency: f64,
+    /// Target speed of the keep plan [m/s] (None: the free-flow speed).
+    pub keep_speed: Option<f64>,
+    /// Lane the CAV signals it wants (a request to the vehicles there).
+    pub request_lane: Option<u8>,
+    /// The gap its change QP would enter is claimed by another CAV: no change this step.
+    pub change_blocked: bool,
+    /// It seeks a gap.
+    pub seeking: bool,
+    /// It opens a gap for a claimant or a signalling human driver.
+    pub yielding: bool,
+}
+
+/// Urgency u of vehicle `v` (0 when no change is needed or the zone is passed).
+pub fn urgency(view: &WorldView<'_>, v: &Vehicle, cfg: &ExitConfig) -> f64 {
+    let road = view.road;
+    let n = road.lanes_to_go(v.lane, v.destination);
+    if n == 0 || v.state.x >= road.weaving_end {
+        return 0.0;
+    }
+    let d = road.weaving_end - v.state.x;
+    (1.0 - d / (f64::from(n) * cfg.urgency_distance_m)).clamp(0.0, 1.0)
+}
+
+/// The adjacent lane toward the destination lane, if a change is still needed.
+pub(crate) fn toward_destination(view: &WorldView<'_>, v: &Vehicle) -> Option<u8> {
+    let e = view.road.destination_lane(v.lane, v.destination);
+    match e.cmp(&v.lane) {
+        std::cmp::Ordering::Less => Some(v.lane - 1),
+        std::cmp::Ordering::Greater => Some(v.lane + 1),
+        std::cmp::Ordering::Equal => None,
+    }
+}
+
+/// Time to move a distance `d` relative to a gap with relative speed at most `cap` and relative
+/// acceleration `a` (trapezoidal profile) [s].
+fn travel_time(d: f64, cap: f64, a: f64) -> f64 {
+    if d <= cap * cap / a {
+        2.0 * (d / a).sqrt()
+    } else {
+        d / cap + cap / a
+    }
+}
+
+/// One candidate gap of a seeker.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    key: GapKey,
+    /// Target position x* [m] and speed of the gap v_g [m/s].
+    x_target: f64,
+    v_gap: f64,
+    /// Largest speed difference to the gap while seeking it [m/s].
+    dv: f64,
+    /// Estimated time until the CAV can change into it [s] (infinite: unreachable).
+    cost: f64,
+}
+
+/// Circle clearance d_0 = 2 r + margin of the QP [m].
+fn clearance(s: &MpcSettings) -> f64 {
+    2.0 * s.config.circle_radius + s.config.margin
+}
+
+/// Time-gap factor (1 - s u) of a CAV with urgency `u`.
+pub(crate) fn time_gap_factor(cfg: &ExitConfig, u: f64) -> f64 {
+    1.0 - cfg.time_gap_shrink * u
+}
+
+/// Every gap on lane `t` within the sensing range of `slot`, rated.
+fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings) -> Vec<Candidate> {
+    let me = &view.vehicles[slot];
+    let road = view.road;
+    let cfg = &s.exits;
+    let (x, lf, lr) = (me.state.x, me.dims.bicycle.lf, me.dims.bicycle.lr);
+    let d0 = clearance(s);
+    let k = time_gap_factor(cfg, u);
+    let (tau_l, tau_f) = (k * s.config.time_gap_leader, k * s.config.time_gap_follower);
+    let dv = cfg.seek_dv_mps[0] + (cfg.seek_dv_mps[1] - cfg.seek_dv_mps[0]) * u;
+    let n = road.lanes_to_go(me.lane, me.destination);
+    let deadline = road.weaving_end - f64::from(n.saturating_sub(1)) * FURTHER_CHANGE_M;
+    let own_leader = view.leader(slot, me.lane).map(|l| &view.vehicles[l]);
+
+    // The occupants of lane t around the CAV, rear to front, one beyond the range at each end
+    // (None at the end of the lane).
+    let lane: Vec<usize> =
+        view.index.lane(t).iter().map(|&s| s as usize).filter(|&s| view.vehicles[s].id != me.id).collect();
+    let range = s.sensing_range_m;
+    let first = lane.partition_point(|&j| view.vehicles[j].state.x < x - range);
+    let last = lane.partition_point(|&j| view.vehicles[j].state.x <= x + range);
+    let mut bounds: Vec<Option<usize>> = Vec::with_capacity(last - first + 2);
+    bounds.push(first.checked_sub(1).map(|p| lane[p]));
+    bounds.extend(lane[first..last].iter().map(|&j| Some(j)));
+    bounds.push(lane.get(last).copied());
+
+    let mut out = Vec::with_capacity(bounds.len());
+    for pair in bounds.windows(2) {
+        let (f, l) = (pair[0].map(|j| &view.vehicles[j]), pair[1].map(|j| &view.vehicles[j]));
+        let x_lo = f.map_or(f64::NEG_INFINITY, |f| {
+            // A CAV follower keeps its leader time gap once the ego is in (see `problem`).
+            let tau =
+                if CAV_FOLLOWER_KEEPS_LEADER_GAP && f.kind == VehicleKind::Cav { tau_f.max(tau_l) } else { tau_f };
+            f.state.x + f.dims.bicycle.lf + lr + d0 + tau * f.state.speed
+        });
+        let x_hi = l.map_or(f64::INFINITY, |l| l.state.x - l.dims.bicycle.lr - lf - d0 - tau_l * l.state.speed);
+        // A gap without a leader is free road: its speed is the speed limit.
+        let v_gap = l.map_or(road.speed_limit, |v| v.state.speed);
+        // A follower that the CAV is alongside of (or ahead of) can drop back and open the
+        // window behind the CAV; one it is behind cannot.
+        let follower_opens = f.is_some_and(|f| x >= f.state.x - f.dims.length);
+        let x_lo_eff = if follower_opens { x_lo.min(x) } else { x_lo };
+        let (x_target, closed_by) = if x_lo_eff <= x_hi {
+            // Inside the window the CAV stays where it is; outside, it aims a little inside.
+            let m = (0.5 * (x_hi - x_lo_eff)).min(2.0);
+            let x_t = if (x_lo_eff..=x_hi).contains(&x) { x } else { x.max(x_lo_eff + m).min(x_hi - m) };
+            (x_t, (x_lo - x_t).max(0.0))
+        } else {
+            (x_hi, x_lo - x_hi)
+        };
+        let delta = x_target - x;
+        let cap = if delta > 0.0 { dv.min(road.speed_limit - v_gap) } else { dv.min(v_gap) };
+        let t_align = if delta.abs() < 0.5 {
+            0.0
+        } else if cap <= 0.1 {
+            f64::INFINITY
+        } else {
+            travel_time(delta.abs(), cap, cfg.seek_accel)
+        };
+        let t_open = if closed_by == 0.0 {
+            0.0
+        } else if cfg.open_dv_mps <= 0.0 {
+            f64::INFINITY
+        } else {
+            let human = f.is_some_and(|f| f.kind == VehicleKind::Hv);
+            closed_by / cfg.open_dv_mps * if human { 2.0 } else { 1.0 }
+        };
+        let mut cost = t_align.max(t_open);
+        let x_then = x_target + v_gap * cost;
+        if x_then + v_gap * CHANGE_TIME_S > deadline {
+            cost = f64::INFINITY;
+        }
+        if let Some(ol) = own_leader {
+            // Moving up to a gap ahead needs room behind the own leader when it gets there.
+            let room = ol.state.x + ol.state.speed * cost - ol.dims.bicycle.lr - lf - d0 - tau_l * v_gap;
+            if delta > 0.0 && x_then > room {
+                cost = f64::INFINITY;
+            }
+        }
+        let id = |v: Option<&Vehicle>| v.map_or(NO_ID, |v| v.id);
+        out.push(Candidate { key: (t, id(f), id(l)), x_target, v_gap, dv, cost });
+    }
+    out
+}
+
+/// The outcome of [`plan_exits`].
+pub(crate) struct ExitOutcome {
+    /// Per CAV, in the order of `cavs`.
+    pub plans: Vec<ExitPlan>,
+    /// Gap claimed by each claimant (CAV id).
+    pub claims: BTreeMap<u32, GapKey>,
+}
+
+/// Decide the exit behaviour of every CAV of the step (module docs). `previous` holds the claims
+/// of the last step.
+pub(crate) fn plan_exits(
+    view: &WorldView<'_>,
+    cavs: &[usize],
+    s: &MpcSettings,
+    previous: &BTreeMap<u32, GapKey>,
+) -> ExitOutcome {
+    let road = view.road;
+    let cfg = &s.exits;
+    let mut plans: Vec<ExitPlan> = cavs
+        .iter()
+        .map(|&slot| ExitPlan { urgency: urgency(view, &view.vehicles[slot], cfg), ..Default::default() })
+        .collect();
+
+    // Seekers: CAVs that must change lanes, have not started, and are near enough to the zone.
+    let mut seekers: Vec<(usize, u8)> = Vec::new();
+    for (k, &slot) in cavs.iter().enumerate() {
+        let me = &view.vehicles[slot];
+        let changing = me.target_lane.is_some_and(|t| t != me.lane);
+        let Some(t) = toward_destination(view, me) else { continue };
+        let border = road.auxiliary && me.lane.min(t) == 0;
+        // Across the ramp border only inside the zone (slowing on the ramp to line up with a
+        // gap jams the ramp); between main lanes from `seek_ahead_m` before it.
+        let _ = border;
+        let near = me.state.x >= -cfg.seek_ahead_m;
+        if !changing && near && me.state.x < road.weaving_end && t < road.lanes {
+            seekers.push((k, t));
+        }
+    }
+    seekers.sort_by(|&(a, _), &(b, _)| {
+        let (va, vb) = (&view.vehicles[cavs[a]], &view.vehicles[cavs[b]]);
+        plans[b].urgency.total_cmp(&plans[a].urgency).then(vb.state.x.total_cmp(&va.state.x)).then(va.id.cmp(&vb.id))
+    });
+
+    let mut taken: BTreeMap<GapKey, u32> = BTreeMap::new();
+    let mut claims = BTreeMap::new();
+    let mut claimant_of: Vec<(u32, usize, GapKey)> = Vec::new();
+    for &(k, t) in &seekers {
+        let slot = cavs[k];
+        let me = &view.vehicles[slot];
+        let u = plans[k].urgency;
+        let prev = previous.get(&me.id);
+        let rated = |c: &Candidate| if Some(&c.key) == prev { c.cost * CLAIM_HYSTERESIS } else { c.cost };
+        let best =
+            candidates(view, slot, t, u, s).into_iter().filter(|c| !taken.contains_key(&c.key)).min_by(|a, b| {
+                let (ra, rb) = (rated(a), rated(b));
+                // Unreachable gaps only when nothing else is left: then the nearest.
+                ra.total_cmp(&rb)
+                    .then((a.x_target - me.state.x).abs().total_cmp(&(b.x_target - me.state.x).abs()))
+                    .then(a.key.cmp(&b.key))
+            });
+        let Some(c) = best else { continue };
+        let p = &mut plans[k];
+        p.request_lane = Some(t).filter(|&t| road.may_change(me.state.x, me.lane, t));
+        if !c.cost.is_finite() {
+            // Nothing reachable: signal, but chase nothing and claim nothing.
+            continue;
+        }
+        taken.insert(c.key, me.id);
+        claims.insert(me.id, c.key);
+        claimant_of.push((me.id, slot, c.key));
+        let delta = c.x_target - me.state.x;
+        let v = (c.v_gap + (cfg.seek_gain * delta).clamp(-c.dv, c.dv)).clamp(0.0, road.speed_limit);
+        let p = &mut plans[k];
+        p.seeking = true;
+        p.keep_speed = Some(v);
+    }
+
+    // A change into a gap that another CAV claims is not solved.
+    for (k, &slot) in cavs.iter().enumerate() {
+        let me = &view.vehicles[slot];
+        if me.target_lane.is_some() {
+            continue;
+        }
+        let Some(t) = toward_destination(view, me).filter(|&t| road.may_change(me.state.x, me.lane, t)) else {
+            continue;
+        };
+        let id = |s: Option<usize>| s.map_or(NO_ID, |s| view.vehicles[s].id);
+        let key = (t, id(view.follower(slot, t)), id(view.leader(slot, t)));
+        if taken.get(&key).is_some_and(|&c| c != me.id) {
+            plans[k].change_blocked = true;
+        }
+    }
+
+    // Gap opening: the follower of a claimed gap, and (optionally) a CAV behind a signalling HV.
+    let position: BTreeMap<u32, usize> = cavs.iter().enumerate().map(|(k, &s)| (view.vehicles[s].id, k)).collect();
+    let d0 = clearance(s);
+    let open = |plans: &mut Vec<ExitPlan>, k: usize, requester: &Vehicle, u_req: f64| {
+        let slot = cavs[k];
+        let f = &view.vehicles[slot];
+        // A CAV changing lanes, or ahead of the requester by more than a car length, does not
+        // yield; without a leader there is room ahead already.
+        if plans[k].seeking || f.target_lane.is_some() || requester.state.x < f.state.x - f.dims.length {
+            return;
+        }
+        let k_tau = time_gap_factor(cfg, u_req);
+        // Room behind the requester: the clearance from F's front circle to its rear circle.
+        let s_fr = (requester.state.x - requester.dims.bicycle.lr) - (f.state.x + f.dims.bicycle.lf) - d0;
+        // F keeps its leader time gap once the requester is in (see `problem`).
+        let tau_fr = if CAV_FOLLOWER_KEEPS_LEADER_GAP {
+            s.config.time_gap_leader.max(s.config.time_gap_follower)
+        } else {
+            s.config.time_gap_follower
+        };
+        let need_fr = k_tau * tau_fr * f.state.speed;
+        let mut v = f64::INFINITY;
+        if s_fr < need_fr + OPEN_BUFFER_M {
+            v = requester.state.speed + (cfg.open_gain * (s_fr - need_fr)).clamp(-cfg.open_dv_mps, 0.0);
+        }
+        // Room for the requester between F and its leader L.
+        if let Some(l) = view.leader(slot, f.lane).map(|l| &view.vehicles[l]).filter(|l| l.state.x >= requester.state.x)
+        {
+            let s_fl = (l.state.x - l.dims.bicycle.lr) - (f.state.x + f.dims.bicycle.lf);
+            let need = 2.0 * d0
+                + need_fr
+                + k_tau * s.config.time_gap_leader * l.state.speed
+                + requester.dims.bicycle.lf
+                + requester.dims.bicycle.lr
+                + OPEN_MARGIN_M;
+            if s_fl < need + OPEN_BUFFER_M {
+                v = v.min(l.state.speed + (cfg.open_gain * (s_fl - need)).clamp(-cfg.open_dv_mps, 0.0));
+            }
+        }
+        let v = v.max(0.0);
+        if v < road.speed_limit {
+            let p = &mut plans[k];
+            p.keep_speed = Some(p.keep_speed.map_or(v, |w| w.min(v)));
+            p.yielding = true;
+        }
+    };
+    for &(_, r_slot, (t, f_id, _)) in &claimant_of {
+        let Some(&k) = position.get(&f_id) else { continue };
+        let f = &view.vehicles[cavs[k]];
+        if f.lane != t {
+            continue;
+        }
+        let r = &view.vehicles[r_slot];
+        let u_r = urgency(view, r, cfg);
+        open(&mut plans, k, r, u_r);
+    }
+    if cfg.yield_to_hvs {
+        for (k, &slot) in cavs.iter().enumerate() {
+            if plans[k].yielding {
+                continue;
+            }
+            let me = &view.vehicles[slot];
+            for adj in [me.lane.wrapping_sub(1), me.lane + 1] {
+                if adj >= road.lanes {
+                    continue;
+                }
+                let Some(l) = view.leader(slot, adj) else { continue };
+                let r = &view.vehicles[l];
+                if r.kind == VehicleKind::Hv && r.target_lane.is_none() && r.requested_lane == Some(me.lane) {
+                    // The human driver's urgency is not known to the CAV: full time gaps.
+                    open(&mut plans, k, r, 0.0);
+                }
+            }
+        }
+    }
+    ExitOutcome { plans, claims }
+}

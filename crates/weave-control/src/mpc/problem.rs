@@ -1,0 +1,173 @@
+//! The candidate lane decisions of one CAV for a step: the keep QP and, where a change toward the
+//! destination is allowed, the change QP, with the MOBIL-style impact cost of the change.
+//!
+//! Lane logic: o = lane of the centre of gravity, e = destination lane. A change in progress
+//! (signalled target t != o) continues: only its QP is solved, until the centre of gravity is in
+//! t (a change across the ramp border that has not crossed by the end of the weaving zone is
+//! abandoned, as for HVs). Otherwise one QP (keep) on the destination lane, and two (keep,
+//! change to the adjacent lane toward e where a change is allowed) elsewhere.
+//!
+//! Impact term: alpha_acc max(0, B) with B = (a_c - a~_c) + p [(a_n - a~_n) + (a_o - a~_o)], from
+//! the IDM accelerations of ego, new and old follower before and after the change, each clamped
+//! to the fleet's acceleration limits; only for the change.
+//!
+//! The [`ExitPlan`] of the `weave` variant enters here: the exit-y weight grows by
+//! (1 + k_y u), the keep plan tracks the plan's target speed (gap seeking or opening), the change
+//! QP's time gaps shrink by (1 - s u), a change into a gap another CAV claims is not solved, and
+//! at low speed a change asks only for the lateral progress it can make within the horizon.
+//! For the `paper` variant the plan is the default one and changes nothing.
+
+use std::collections::BTreeMap;
+
+use weave_mpc::decision::LaneOption;
+use weave_mpc::formulation::{constant_speed_reference, LaneProblem, Neighbour, MIN_LINEARISATION_SPEED};
+use weave_sim::driver::lane_change_accels;
+use weave_sim::{Vehicle, VehicleKind, WorldView};
+
+use super::exits::{time_gap_factor, ExitPlan};
+use super::neighbours::{absent, neighbour_slots, role, shifted, trajectory, NEIGHBOUR_SLOTS};
+use super::settings::{MpcSettings, MpcVariant};
+use crate::predictor::Trajectory;
+
+/// Share of the lateral reach v psi_max P dt that a change at low speed asks for in one horizon
+/// (`weave` variant): the heading must build up and come back, so the full reach is never
+/// available.
+pub const LOW_SPEED_REACH: f64 = 0.5;
+
+/// The state vector [p_x, p_y, psi, v] of a vehicle.
+pub(crate) fn state_vec(v: &Vehicle) -> [f64; 4] {
+    [v.state.x, v.state.y, v.state.heading, v.state.speed]
+}
+
+/// The lane options of CAV `slot`. `plan_of` gives a CAV's plan of the previous step.
+pub(crate) fn lane_options<'p>(
+    view: &WorldView<'_>,
+    slot: usize,
+    hv: &BTreeMap<usize, Trajectory>,
+    settings: &MpcSettings,
+    exit: &ExitPlan,
+    plan_of: impl Fn(u32) -> Option<&'p [[f64; 4]]>,
+) -> Vec<LaneOption> {
+    let me = &view.vehicles[slot];
+    let road = view.road;
+    let cfg = settings.config;
+    let o = me.lane;
+    let e = road.destination_lane(o, me.destination);
+    let toward = |l: u8| {
+        if e > l {
+            Some(l + 1)
+        } else if e < l {
+            Some(l - 1)
+        } else {
+            None
+        }
+    };
+    let continuing = me.target_lane.filter(|&t| t != o && t.abs_diff(o) == 1);
+    let ramp_closed = |t: u8| road.auxiliary && o.min(t) == 0 && !road.in_weaving_zone(me.state.x);
+    let (keep, change) = match continuing {
+        Some(t) if ramp_closed(t) => (true, None),
+        Some(t) => (false, Some(t)),
+        None if exit.change_blocked => (true, None),
+        None => (true, toward(o).filter(|&t| road.may_change(me.state.x, o, t))),
+    };
+    let side = change.or(toward(o)).filter(|&t| t < road.lanes);
+    let lanes: Vec<u8> = std::iter::once(o).chain(side).collect();
+    let slots = neighbour_slots(view, slot, &lanes, settings.sensing_range_m);
+    let reference = plan_of(me.id)
+        .map(|p| shifted(p, view.dt))
+        .unwrap_or_else(|| constant_speed_reference(state_vec(me), cfg.horizon, cfg.dt));
+    let neighbours = |changing: bool| -> Vec<Neighbour> {
+        let mut out: Vec<Neighbour> = slots
+            .iter()
+            .map(|&(s, is_leader, on_target)| match s {
+                Some(s) => {
+                    let nv = &view.vehicles[s];
+                    Neighbour {
+                        traj: trajectory(view, s, hv, plan_of(nv.id), cfg.horizon),
+                        speed: nv.state.speed,
+                        role: role(on_target, changing, is_leader),
+                        lf: nv.dims.bicycle.lf,
+                        lr: nv.dims.bicycle.lr,
+                    }
+                }
+                None => absent(me, cfg.horizon),
+            })
+            .collect();
+        out.resize_with(NEIGHBOUR_SLOTS, || absent(me, cfg.horizon));
+        out
+    };
+    let mut w = settings.weights;
+    if settings.variant == MpcVariant::Weave {
+        w.exit_y *= 1.0 + settings.exits.exit_y_gain * exit.urgency;
+    }
+    let half = 0.5 * me.dims.width;
+    let y0 = me.state.y;
+    let problem = |target: u8, changing: bool| {
+        let (lo, hi) = (o.min(target), o.max(target));
+        let (y_lo, _) = road.lane_borders(lo);
+        let (_, y_hi) = road.lane_borders(hi);
+        let v_target = if changing { road.speed_limit } else { exit.keep_speed.unwrap_or(road.speed_limit) };
+        let mut config = cfg;
+        let mut y_terminal = road.lane_centre(target);
+        if changing && settings.variant == MpcVariant::Weave {
+            // At low speed the linearised model cannot move a full lane within the horizon and
+            // the paper's terminal condition makes every change infeasible (a jam would then
+            // never dissolve): the terminal position is the part of the way it can reach, and
+            // the change goes on from there at the next step.
+            let reach = LOW_SPEED_REACH
+                * me.state.speed.max(MIN_LINEARISATION_SPEED)
+                * cfg.max_heading
+                * cfg.dt
+                * cfg.horizon as f64;
+            y_terminal = y0 + (y_terminal - y0).clamp(-reach, reach);
+            // A CAV behind on the target lane will keep its leader time gap to the ego after the
+            // change: entering closer would make it brake hard, so the ego asks for that gap.
+            let cav_behind = view.follower(slot, target).is_some_and(|f| view.vehicles[f].kind == VehicleKind::Cav);
+            if cav_behind && super::exits::CAV_FOLLOWER_KEEPS_LEADER_GAP {
+                config.time_gap_follower = config.time_gap_follower.max(config.time_gap_leader);
+            }
+            let k = time_gap_factor(&settings.exits, exit.urgency);
+            config.time_gap_leader *= k;
+            config.time_gap_follower *= k;
+        }
+        LaneProblem {
+            x0: state_vec(me),
+            lf: me.dims.bicycle.lf,
+            lr: me.dims.bicycle.lr,
+            y_terminal,
+            // The body stays within the lane borders; a vehicle already beyond them may not
+            // move farther out (widening by a margin would let it ratchet out step by step).
+            y_min: (y_lo + half).min(y0),
+            y_max: (y_hi - half).max(y0),
+            v_max: road.speed_limit.max(me.state.speed),
+            u_min: [-view.fleet.max_brake, -view.fleet.max_steer_rad],
+            u_max: [view.fleet.max_accel, view.fleet.max_steer_rad],
+            // The longitudinal attraction projects the target speed over the horizon.
+            px_hat: me.state.x + v_target * cfg.dt * cfg.horizon as f64,
+            y_dest: road.lane_centre(e),
+            v_free: road.speed_limit,
+            v_target,
+            reference: reference.clone(),
+            neighbours: neighbours(changing),
+            weights: w,
+            config,
+        }
+    };
+    let mut options = Vec::new();
+    if keep {
+        options.push(LaneOption { problem: problem(o, false), target_lane: None, impact_cost: 0.0 });
+    }
+    if let Some(t) = change {
+        let a = lane_change_accels(view, slot, &me.driver.idm, t);
+        let p = settings.politeness;
+        // IDM asks for unbounded braking behind an overlapping vehicle; the impact term counts
+        // physically possible accelerations only.
+        let f = view.fleet;
+        let c = |x: f64| x.clamp(-f.max_brake, f.max_accel);
+        let b = (c(a.own_before) - c(a.own_after))
+            + p * ((c(a.new_follower_before) - c(a.new_follower_after))
+                + (c(a.old_follower_before) - c(a.old_follower_after)));
+        options.push(LaneOption { problem: problem(t, true), target_lane: Some(t), impact_cost: w.acc * b.max(0.0) });
+    }
+    options
+}

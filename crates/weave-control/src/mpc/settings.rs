@@ -1,0 +1,171 @@
+//! Settings of the MPC controller: the formulation variant, the lower-level MPC settings and the
+//! exit behaviour of the `weave` variant, each with its documented default and `validate()`.
+
+use std::fmt;
+use std::str::FromStr;
+
+use weave_mpc::formulation::{MpcConfig, MpcWeights};
+use weave_mpc::SolverKind;
+
+/// Which formulation the CAVs run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MpcVariant {
+    /// The paper's plain formulation: fixed exit attraction, free-flow speed target, no V2V
+    /// cooperation beyond sharing plans.
+    Paper,
+    /// The paper's formulation with our exit extensions (the default): urgency, gap seeking,
+    /// gap opening on request and exclusive gap claims (`docs/mpc.md`).
+    #[default]
+    Weave,
+}
+
+impl MpcVariant {
+    pub const ALL: [MpcVariant; 2] = [MpcVariant::Paper, MpcVariant::Weave];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MpcVariant::Paper => "paper",
+            MpcVariant::Weave => "weave",
+        }
+    }
+}
+
+impl fmt::Display for MpcVariant {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for MpcVariant {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|v| v.as_str() == s)
+            .ok_or_else(|| format!("unknown MPC variant `{s}`; known: paper, weave"))
+    }
+}
+
+/// Exit behaviour of the `weave` variant (`mpc::exits`), with its defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExitConfig {
+    /// Distance D per lane change still to make over which urgency rises from 0 to 1 [m] (400,
+    /// as the default human drivers): u = clamp(1 - d / (n D), 0, 1).
+    pub urgency_distance_m: f64,
+    /// Gain k_y of the exit-y weight with urgency: alpha_y (1 + k_y u) [-] (4).
+    pub exit_y_gain: f64,
+    /// Share s by which the time gaps of a change shrink at full urgency: tau (1 - s u) [-] (0.5).
+    pub time_gap_shrink: f64,
+    /// A CAV that must cross the ramp border starts seeking a gap this far before the weaving
+    /// zone [m] (150).
+    pub seek_ahead_m: f64,
+    /// Proportional gain k_p of gap alignment: target speed v_gap + k_p (x* - x) [1/s] (0.4).
+    pub seek_gain: f64,
+    /// Largest speed difference to the gap while seeking, at urgency 0 and 1 [m/s] (1, 5).
+    pub seek_dv_mps: [f64; 2],
+    /// Relative acceleration assumed when estimating the time to reach a gap [m/s^2] (1.0).
+    pub seek_accel: f64,
+    /// Proportional gain k_o of gap opening: target speed v_req + k_o (s - s_need) [1/s] (0.5).
+    pub open_gain: f64,
+    /// Largest speed drop below the requester while opening a gap [m/s] (2).
+    pub open_dv_mps: f64,
+    /// CAVs also open gaps for human drivers who signal a change into their lane (true).
+    pub yield_to_hvs: bool,
+}
+
+impl Default for ExitConfig {
+    fn default() -> Self {
+        Self {
+            urgency_distance_m: 400.0,
+            exit_y_gain: 4.0,
+            time_gap_shrink: 0.5,
+            seek_ahead_m: 150.0,
+            seek_gain: 0.4,
+            seek_dv_mps: [1.0, 5.0],
+            seek_accel: 1.0,
+            open_gain: 0.5,
+            open_dv_mps: 2.0,
+            yield_to_hvs: true,
+        }
+    }
+}
+
+fn check(ok: bool, field: &str, why: &str) -> Result<(), String> {
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("{field}: {why}"))
+    }
+}
+
+impl ExitConfig {
+    /// Check every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        check(pos(self.urgency_distance_m), "exits.urgency_distance_m", "must be positive")?;
+        check(nonneg(self.exit_y_gain), "exits.exit_y_gain", "must be non-negative")?;
+        check((0.0..=1.0).contains(&self.time_gap_shrink), "exits.time_gap_shrink", "must be in [0, 1]")?;
+        check(nonneg(self.seek_ahead_m), "exits.seek_ahead_m", "must be non-negative")?;
+        check(pos(self.seek_gain), "exits.seek_gain", "must be positive")?;
+        let [lo, hi] = self.seek_dv_mps;
+        check(pos(lo) && pos(hi) && lo <= hi, "exits.seek_dv_mps", "must be positive and ascending")?;
+        check(pos(self.seek_accel), "exits.seek_accel", "must be positive")?;
+        check(pos(self.open_gain), "exits.open_gain", "must be positive")?;
+        check(nonneg(self.open_dv_mps), "exits.open_dv_mps", "must be non-negative")
+    }
+}
+
+/// Settings of the MPC controller with their defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MpcSettings {
+    pub config: MpcConfig,
+    /// Weights used by every CAV (the upper level replaces them per cell).
+    pub weights: MpcWeights,
+    /// Neighbours farther than this (longitudinally) are ignored [m] (100).
+    pub sensing_range_m: f64,
+    /// Politeness p of the impact term [-] (0.2).
+    pub politeness: f64,
+    /// QP solver backend (structured).
+    pub solver: SolverKind,
+    /// Formulation variant (weave).
+    pub variant: MpcVariant,
+    /// Exit behaviour of the `weave` variant.
+    pub exits: ExitConfig,
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        Self {
+            config: MpcConfig::default(),
+            weights: MpcWeights::CONVENTIONAL,
+            sensing_range_m: 100.0,
+            politeness: 0.2,
+            solver: SolverKind::Structured,
+            variant: MpcVariant::Weave,
+            exits: ExitConfig::default(),
+        }
+    }
+}
+
+impl MpcSettings {
+    /// The paper's plain formulation with the other defaults.
+    pub fn paper() -> Self {
+        Self { variant: MpcVariant::Paper, ..Self::default() }
+    }
+
+    /// Check every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        let c = &self.config;
+        check(c.horizon >= 1, "config.horizon", "must be at least 1")?;
+        check(c.dt.is_finite() && c.dt > 0.0, "config.dt", "must be positive")?;
+        let w = &self.weights;
+        for (v, f) in [(w.effort, "effort"), (w.exit_x, "exit_x"), (w.exit_y, "exit_y"), (w.vel, "vel"), (w.acc, "acc")]
+        {
+            check(v.is_finite() && v >= 0.0, &format!("weights.{f}"), "must be non-negative")?;
+        }
+        check(self.sensing_range_m.is_finite() && self.sensing_range_m > 0.0, "sensing_range_m", "must be positive")?;
+        check(self.politeness.is_finite() && self.politeness >= 0.0, "politeness", "must be non-negative")?;
+        self.exits.validate()
+    }
+}

@@ -1,0 +1,81 @@
+//! Counters and timings of the MPC controller, reported in `metrics.json`.
+
+use std::collections::BTreeMap;
+
+use weave_mpc::decision::Decision;
+
+use super::exits::ExitPlan;
+
+/// What the controller counted and timed so far.
+#[derive(Clone, Debug, Default)]
+pub struct MpcStats {
+    pub solves: u64,
+    pub failures: u64,
+    pub fallbacks: u64,
+    /// Wall time of every QP solve [us].
+    pub solve_us: Vec<f64>,
+    /// Wall time of every CAV decision (all its QPs) [us].
+    pub decision_us: Vec<f64>,
+    /// Wall time of the batched prediction per step [us].
+    pub predict_us: Vec<f64>,
+    /// Largest constraint violation of any returned QP solution.
+    pub max_violation: f64,
+    /// Failed solves by status.
+    pub failed_by_status: BTreeMap<String, u64>,
+    /// CAV steps spent seeking a gap, opening one, and with a change blocked by another's claim.
+    pub seeking_steps: u64,
+    pub yielding_steps: u64,
+    pub blocked_changes: u64,
+}
+
+/// The q-quantile of `v` (0 when empty).
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[((s.len() - 1) as f64 * q).round() as usize]
+}
+
+impl MpcStats {
+    /// Count one CAV decision taking `us` microseconds.
+    pub(crate) fn add_decision(&mut self, d: &Decision, us: f64) {
+        self.solves += u64::from(d.solves);
+        self.failures += u64::from(d.failures);
+        for st in &d.failed_statuses {
+            *self.failed_by_status.entry(format!("{st:?}")).or_default() += 1;
+        }
+        self.solve_us.extend(&d.solve_us);
+        self.decision_us.push(us);
+    }
+
+    /// Count one CAV's exit behaviour.
+    pub(crate) fn add_exit(&mut self, p: &ExitPlan) {
+        self.seeking_steps += u64::from(p.seeking);
+        self.yielding_steps += u64::from(p.yielding);
+        self.blocked_changes += u64::from(p.change_blocked);
+    }
+
+    /// (name, value) pairs for the metrics.
+    pub fn to_pairs(&self) -> Vec<(String, f64)> {
+        [
+            ("mpc_solves".to_string(), self.solves as f64),
+            ("mpc_failed_solves".into(), self.failures as f64),
+            ("mpc_fallbacks".into(), self.fallbacks as f64),
+            ("mpc_solve_us_median".into(), quantile(&self.solve_us, 0.5)),
+            ("mpc_solve_us_p99".into(), quantile(&self.solve_us, 0.99)),
+            ("mpc_decision_us_median".into(), quantile(&self.decision_us, 0.5)),
+            ("mpc_decision_us_p99".into(), quantile(&self.decision_us, 0.99)),
+            ("mpc_max_violation".into(), self.max_violation),
+            ("mpc_seeking_steps".into(), self.seeking_steps as f64),
+            ("mpc_yielding_steps".into(), self.yielding_steps as f64),
+            ("mpc_blocked_changes".into(), self.blocked_changes as f64),
+            ("predictor_us_per_step_median".into(), quantile(&self.predict_us, 0.5)),
+            ("predictor_us_per_step_p99".into(), quantile(&self.predict_us, 0.99)),
+        ]
+        .into_iter()
+        .chain(self.failed_by_status.iter().map(|(k, v)| (format!("mpc_failed_{k}"), *v as f64)))
+        .collect()
+    }
+}

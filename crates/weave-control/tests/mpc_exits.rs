@@ -1,0 +1,144 @@
+//! The exit behaviour of the `weave` variant: gap seeking, exclusive claims and gap opening.
+
+use weave_control::{ConstantVelocity, MpcController, MpcSettings, MpcVariant};
+use weave_sim::spec::InitialVehicleSpec;
+use weave_sim::{ScenarioSpec, Simulation, VehicleKind};
+
+fn empty(duration: f64) -> ScenarioSpec {
+    let mut s = ScenarioSpec::basel();
+    s.demand = None;
+    s.warmup_s = 0.0;
+    s.duration_s = duration;
+    s
+}
+
+fn veh(lane: u8, x: f64, v: f64, kind: &str, dest: &str) -> InitialVehicleSpec {
+    InitialVehicleSpec { lane, x_m: x, speed_mps: v, kind: kind.into(), destination: dest.into() }
+}
+
+fn controller(variant: MpcVariant) -> MpcController {
+    MpcController::new(MpcSettings { variant, ..Default::default() }, Box::new(ConstantVelocity))
+}
+
+/// Run `spec` to the end, calling `each` after every step.
+fn run(
+    spec: ScenarioSpec,
+    seed: u64,
+    mpc: &mut MpcController,
+    mut each: impl FnMut(&Simulation, &MpcController),
+) -> Simulation {
+    let mut sim = Simulation::new(spec, seed);
+    while !sim.finished() {
+        sim.step(mpc);
+        each(&sim, mpc);
+    }
+    sim
+}
+
+/// A CAV on lane 1 bound for the off-ramp beside a dense platoon of human drivers on the
+/// auxiliary lane who never yield (a car every 21 m at 22 m/s, bumper gaps too short for the
+/// CAV's safe distances). It must drop back behind the platoon and change before the zone end.
+fn platoon_scenario() -> ScenarioSpec {
+    let mut s = empty(45.0);
+    s.drivers.weaving.yield_share = 0.0;
+    s.vehicles = (0..8).map(|k| veh(0, -60.0 + 21.0 * k as f64, 22.0, "hv", "offramp")).collect();
+    s.vehicles.push(veh(1, 40.0, 22.0, "cav", "offramp"));
+    s
+}
+
+#[test]
+fn lone_cav_crosses_into_the_auxiliary_lane_behind_a_dense_platoon() {
+    let mut mpc = controller(MpcVariant::Weave);
+    let mut lane_at_end = None;
+    let sim = run(platoon_scenario(), 1, &mut mpc, |sim, _| {
+        if let Some(v) = sim.vehicles().iter().find(|v| v.kind == VehicleKind::Cav) {
+            if v.left_weaving_zone && lane_at_end.is_none() {
+                lane_at_end = Some(v.lane);
+            }
+        }
+    });
+    assert_eq!(lane_at_end, Some(0), "the CAV missed its exit");
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+    assert_eq!(sim.counters().misses, 0);
+    assert!(mpc.statistics().seeking_steps > 0);
+    // The paper's formulation holds the free-flow speed beside the platoon and misses.
+    let mut paper = controller(MpcVariant::Paper);
+    let sim = run(platoon_scenario(), 1, &mut paper, |_, _| {});
+    assert_eq!(sim.counters().misses, 1, "the paper variant was expected to miss here");
+}
+
+/// Two CAVs, one on the auxiliary lane bound for the mainline and one on lane 2 bound for the
+/// off-ramp, beside the one usable gap of a human platoon on lane 1: at no step do two CAVs
+/// claim the same gap, and they never change into it at the same time.
+#[test]
+fn two_cavs_requesting_the_same_gap_do_not_both_take_it() {
+    let mut s = empty(40.0);
+    s.drivers.weaving.yield_share = 0.0;
+    // Lane 1: a car every 22 m, with one 60 m gap around x = 80.
+    s.vehicles = (0..10)
+        .map(|k| {
+            let x = -120.0 + 22.0 * k as f64 + if k >= 5 { 40.0 } else { 0.0 };
+            veh(1, x, 22.0, "hv", "mainline")
+        })
+        .collect();
+    s.vehicles.push(veh(0, 2.0, 22.0, "cav", "mainline"));
+    s.vehicles.push(veh(2, 2.0, 22.0, "cav", "offramp"));
+    let mut mpc = controller(MpcVariant::Weave);
+    let mut both_into_same_gap = 0;
+    let mut checked = 0;
+    let sim = run(s, 2, &mut mpc, |sim, mpc| {
+        let claims: Vec<_> = mpc.claims().map(|(_, k)| k).collect();
+        let mut unique = claims.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), claims.len(), "two CAVs claim one gap: {claims:?}");
+        checked += claims.len();
+        let cavs: Vec<_> = sim.vehicles().iter().filter(|v| v.kind == VehicleKind::Cav).collect();
+        if cavs.len() == 2 && cavs.iter().all(|v| v.target_lane == Some(1) && v.lane != 1) {
+            // Both moving into lane 1 at once: only acceptable far apart.
+            if (cavs[0].state.x - cavs[1].state.x).abs() < 30.0 {
+                both_into_same_gap += 1;
+            }
+        }
+    });
+    assert!(checked > 0, "no claims were made");
+    assert_eq!(both_into_same_gap, 0);
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+}
+
+/// A CAV on the auxiliary lane beside a tight CAV platoon on lane 1 (0.85 s headway, no gap
+/// that fits): the platoon CAV behind it opens the gap and the requester takes it.
+#[test]
+fn a_cav_asked_to_yield_opens_the_gap_and_the_requester_takes_it() {
+    let mut s = empty(40.0);
+    s.vehicles = (0..8).map(|k| veh(1, -60.0 + 21.0 * k as f64, 22.0, "cav", "mainline")).collect();
+    s.vehicles.push(veh(0, 15.0, 22.0, "cav", "mainline"));
+    let requester = 8;
+    let mut mpc = controller(MpcVariant::Weave);
+    let mut lane_at_end = None;
+    let sim = run(s, 3, &mut mpc, |sim, _| {
+        if let Some(v) = sim.vehicles().iter().find(|v| v.id == requester) {
+            if v.left_weaving_zone && lane_at_end.is_none() {
+                lane_at_end = Some(v.lane);
+            }
+        }
+    });
+    assert!(mpc.statistics().yielding_steps > 0, "nobody yielded");
+    assert_eq!(lane_at_end, Some(1), "the requester missed its exit");
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+}
+
+#[test]
+fn settings_name_the_bad_field_and_variants_parse() {
+    let mut s = MpcSettings::default();
+    s.exits.seek_dv_mps = [3.0, 1.0];
+    assert!(s.validate().unwrap_err().contains("exits.seek_dv_mps"));
+    let mut s = MpcSettings::default();
+    s.weights.exit_y = f64::NAN;
+    assert!(s.validate().unwrap_err().contains("weights.exit_y"));
+    assert!(MpcSettings::default().validate().is_ok());
+    assert_eq!("paper".parse::<MpcVariant>().unwrap(), MpcVariant::Paper);
+    assert_eq!("weave".parse::<MpcVariant>().unwrap(), MpcVariant::Weave);
+    assert!("plain".parse::<MpcVariant>().unwrap_err().contains("paper, weave"));
+    assert_eq!(MpcSettings::default().variant, MpcVariant::Weave);
+}
