@@ -8,21 +8,20 @@
 //! | [`formulation`] | the QP of one lane decision: costs, dynamics, bounds, safety rows with slacks |
 //! | [`decision`] | the binary lane decision: one QP per candidate, the cheaper wins |
 //! | [`qp`] | solver-independent QP data, the [`QpSolver`] trait, solution statuses |
-//! | [`clarabel_solver`] | the Clarabel backend, with in-place data updates |
-//! | [`structured`] | the structured interior-point solver (Riccati recursion, slacks eliminated per stage) |
+//! | [`solvers`] | the backends and their factory [`SolverKind`]: [`solvers::structured`] (the structured interior-point solver: Riccati recursion, slacks eliminated per stage) and [`solvers::clarabel`] (Clarabel, with in-place data updates) |
 //! | [`record`] | the on-disk format of recorded QP sets |
 //!
 //! The controller that runs it for every CAV of a step (neighbour selection, prediction, V2V
 //! plans, fallback, statistics) is `weave_control::mpc`.
 
-pub mod clarabel_solver;
 pub mod decision;
 pub mod formulation;
 pub mod model;
 pub mod qp;
 pub mod record;
-pub mod structured;
+pub mod solvers;
 
-pub use clarabel_solver::ClarabelSolver;
-pub use qp::{QpProblem, QpSolution, QpSolver, QpStatus, SolverKind};
-pub use structured::StructuredSolver;
+pub use qp::{QpProblem, QpSolution, QpSolver, QpStatus};
+pub use solvers::clarabel::ClarabelSolver;
+pub use solvers::structured::StructuredSolver;
+pub use solvers::SolverKind;

@@ -167,7 +167,7 @@ fn a_reused_solver_answers_like_a_fresh_one() {
 
 #[test]
 fn bad_settings_name_the_field() {
-    use weave_mpc::structured::StructuredSettings;
+    use weave_mpc::solvers::structured::StructuredSettings;
     assert!(StructuredSettings::default().validate().is_ok());
     let bad = StructuredSettings { eps: 0.0, ..Default::default() };
     assert!(bad.validate().unwrap_err().contains("`eps`"));
