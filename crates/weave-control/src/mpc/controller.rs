@@ -140,6 +140,21 @@ fn fallback(view: &WorldView<'_>, slot: usize) -> Command {
     Command { accel, steer, target_lane: target, request_lane: None }
 }
 
+/// Bumper gap below which the contact guard of the `weave` variant acts [m].
+pub const GUARD_GAP_M: f64 = 1.0;
+
+/// Contact guard (`weave` variant): the safety terms are soft, and in a standing queue the speed
+/// attraction lets a CAV creep into its margin at a few centimetres per second until it touches
+/// its leader (docs/mpc.md). Closer than `GUARD_GAP_M` to its leader on its own lane, the CAV's
+/// acceleration is capped by IDM toward that leader, which brakes at such gaps. (Only the own
+/// lane: a vehicle beside it on the lane it changes to may overlap it longitudinally.)
+fn contact_guard(view: &WorldView<'_>, slot: usize) -> Option<f64> {
+    let me = &view.vehicles[slot];
+    let leader = view.leader(slot, me.lane)?;
+    let g = view.gap(slot, leader);
+    (g.0 < GUARD_GAP_M).then(|| follow_accel(&me.driver.idm, me.state.speed, Some(g)))
+}
+
 impl Controller for MpcController {
     /// `mpc` for the default `weave` variant, `mpc-paper` for the paper's plain formulation.
     fn name(&self) -> &str {
@@ -200,7 +215,14 @@ impl Controller for MpcController {
                     self.stats.max_violation = self.stats.max_violation.max(violation);
                     mem.plan = Some(states);
                     let request_lane = if target_lane.is_none() { job.request_lane } else { None };
-                    Command { accel: inputs[0][0], steer: inputs[0][1], target_lane, request_lane }
+                    let mut accel = inputs[0][0];
+                    if self.settings.variant == MpcVariant::Weave {
+                        if let Some(cap) = contact_guard(view, job.slot) {
+                            self.stats.guarded += u64::from(cap < accel);
+                            accel = accel.min(cap);
+                        }
+                    }
+                    Command { accel, steer: inputs[0][1], target_lane, request_lane }
                 }
                 None => {
                     self.stats.fallbacks += 1;

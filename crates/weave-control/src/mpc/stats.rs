@@ -26,6 +26,8 @@ pub struct MpcStats {
     pub seeking_steps: u64,
     pub yielding_steps: u64,
     pub blocked_changes: u64,
+    /// Commands capped by the contact guard (`weave` variant).
+    pub guarded: u64,
 }
 
 /// The q-quantile of `v` (0 when empty).
@@ -71,6 +73,7 @@ impl MpcStats {
             ("mpc_seeking_steps".into(), self.seeking_steps as f64),
             ("mpc_yielding_steps".into(), self.yielding_steps as f64),
             ("mpc_blocked_changes".into(), self.blocked_changes as f64),
+            ("mpc_guarded_commands".into(), self.guarded as f64),
             ("predictor_us_per_step_median".into(), quantile(&self.predict_us, 0.5)),
             ("predictor_us_per_step_p99".into(), quantile(&self.predict_us, 0.99)),
         ]
