@@ -1,20 +1,11 @@
 //! Closed-loop checks of the MPC controller on the simulator.
 
 use weave_control::MpcController;
-use weave_sim::spec::{InitialVehicleSpec, ScriptedSpec};
+use weave_sim::spec::ScriptedSpec;
 use weave_sim::{Controller, ScenarioSpec, Simulation, VehicleKind};
 
-fn empty(duration: f64) -> ScenarioSpec {
-    let mut s = ScenarioSpec::basel();
-    s.demand = None;
-    s.warmup_s = 0.0;
-    s.duration_s = duration;
-    s
-}
-
-fn veh(lane: u8, x: f64, v: f64, kind: &str, dest: &str) -> InitialVehicleSpec {
-    InitialVehicleSpec { lane, x_m: x, speed_mps: v, kind: kind.into(), destination: dest.into() }
-}
+mod common;
+use common::{empty, veh};
 
 #[test]
 fn lone_onramp_cav_completes_its_change_inside_the_zone_without_abandoning_it() {

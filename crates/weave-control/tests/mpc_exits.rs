@@ -1,20 +1,10 @@
 //! The exit behaviour of the `weave` variant: gap seeking, exclusive claims and gap opening.
 
 use weave_control::{ConstantVelocity, MpcController, MpcSettings, MpcVariant};
-use weave_sim::spec::InitialVehicleSpec;
 use weave_sim::{ScenarioSpec, Simulation, VehicleKind};
 
-fn empty(duration: f64) -> ScenarioSpec {
-    let mut s = ScenarioSpec::basel();
-    s.demand = None;
-    s.warmup_s = 0.0;
-    s.duration_s = duration;
-    s
-}
-
-fn veh(lane: u8, x: f64, v: f64, kind: &str, dest: &str) -> InitialVehicleSpec {
-    InitialVehicleSpec { lane, x_m: x, speed_mps: v, kind: kind.into(), destination: dest.into() }
-}
+mod common;
+use common::{empty, veh};
 
 fn controller(variant: MpcVariant) -> MpcController {
     MpcController::new(MpcSettings { variant, ..Default::default() }, Box::new(ConstantVelocity))

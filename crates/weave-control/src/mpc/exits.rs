@@ -62,9 +62,6 @@ const NO_ID: u32 = u32::MAX;
 /// A previously claimed gap must cost more than this factor times a new one to be given up.
 pub const CLAIM_HYSTERESIS: f64 = 0.7;
 
-/// Whether a change in front of a CAV asks for the CAV's leader time gap (see `problem`).
-pub const CAV_FOLLOWER_KEEPS_LEADER_GAP: bool = false;
-
 /// Time a lane change takes, for the deadline of gap seeking [s].
 pub const CHANGE_TIME_S: f64 = 3.0;
 
@@ -178,12 +175,7 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
     let mut out = Vec::with_capacity(bounds.len());
     for pair in bounds.windows(2) {
         let (f, l) = (pair[0].map(|j| &view.vehicles[j]), pair[1].map(|j| &view.vehicles[j]));
-        let x_lo = f.map_or(f64::NEG_INFINITY, |f| {
-            // A CAV follower keeps its leader time gap once the ego is in (see `problem`).
-            let tau =
-                if CAV_FOLLOWER_KEEPS_LEADER_GAP && f.kind == VehicleKind::Cav { tau_f.max(tau_l) } else { tau_f };
-            f.state.x + f.dims.bicycle.lf + lr + d0 + tau * f.state.speed
-        });
+        let x_lo = f.map_or(f64::NEG_INFINITY, |f| f.state.x + f.dims.bicycle.lf + lr + d0 + tau_f * f.state.speed);
         let x_hi = l.map_or(f64::INFINITY, |l| l.state.x - l.dims.bicycle.lr - lf - d0 - tau_l * l.state.speed);
         // A gap without a leader is free road: its speed is the speed limit.
         let v_gap = l.map_or(road.speed_limit, |v| v.state.speed);
@@ -263,10 +255,8 @@ pub(crate) fn plan_exits(
         let me = &view.vehicles[slot];
         let changing = me.target_lane.is_some_and(|t| t != me.lane);
         let Some(t) = toward_destination(view, me) else { continue };
-        let border = road.auxiliary && me.lane.min(t) == 0;
-        // Across the ramp border only inside the zone (slowing on the ramp to line up with a
-        // gap jams the ramp); between main lanes from `seek_ahead_m` before it.
-        let _ = border;
+        // From `seek_ahead_m` before the zone on (for the ramp border too: lining up on the ramp
+        // keeps the zone entry clear; docs/mpc.md has the trials).
         let near = me.state.x >= -cfg.seek_ahead_m;
         if !changing && near && me.state.x < road.weaving_end && t < road.lanes {
             seekers.push((k, t));
@@ -341,13 +331,7 @@ pub(crate) fn plan_exits(
         let k_tau = time_gap_factor(cfg, u_req);
         // Room behind the requester: the clearance from F's front circle to its rear circle.
         let s_fr = (requester.state.x - requester.dims.bicycle.lr) - (f.state.x + f.dims.bicycle.lf) - d0;
-        // F keeps its leader time gap once the requester is in (see `problem`).
-        let tau_fr = if CAV_FOLLOWER_KEEPS_LEADER_GAP {
-            s.config.time_gap_leader.max(s.config.time_gap_follower)
-        } else {
-            s.config.time_gap_follower
-        };
-        let need_fr = k_tau * tau_fr * f.state.speed;
+        let need_fr = k_tau * s.config.time_gap_follower * f.state.speed;
         let mut v = f64::INFINITY;
         if s_fr < need_fr + OPEN_BUFFER_M {
             v = requester.state.speed + (cfg.open_gain * (s_fr - need_fr)).clamp(-cfg.open_dv_mps, 0.0);

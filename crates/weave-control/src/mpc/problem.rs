@@ -22,7 +22,7 @@ use std::collections::BTreeMap;
 use weave_mpc::decision::LaneOption;
 use weave_mpc::formulation::{constant_speed_reference, LaneProblem, Neighbour, MIN_LINEARISATION_SPEED};
 use weave_sim::driver::lane_change_accels;
-use weave_sim::{Vehicle, VehicleKind, WorldView};
+use weave_sim::{Vehicle, WorldView};
 
 use super::exits::{time_gap_factor, ExitPlan};
 use super::neighbours::{absent, neighbour_slots, role, shifted, trajectory, NEIGHBOUR_SLOTS};
@@ -120,12 +120,6 @@ pub(crate) fn lane_options<'p>(
                 * cfg.dt
                 * cfg.horizon as f64;
             y_terminal = y0 + (y_terminal - y0).clamp(-reach, reach);
-            // A CAV behind on the target lane will keep its leader time gap to the ego after the
-            // change: entering closer would make it brake hard, so the ego asks for that gap.
-            let cav_behind = view.follower(slot, target).is_some_and(|f| view.vehicles[f].kind == VehicleKind::Cav);
-            if cav_behind && super::exits::CAV_FOLLOWER_KEEPS_LEADER_GAP {
-                config.time_gap_follower = config.time_gap_follower.max(config.time_gap_leader);
-            }
             let k = time_gap_factor(&settings.exits, exit.urgency);
             config.time_gap_leader *= k;
             config.time_gap_follower *= k;
