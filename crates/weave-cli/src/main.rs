@@ -3,6 +3,7 @@
 mod bench_mpc;
 mod calibrate;
 mod predictor;
+mod replay;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -20,6 +21,8 @@ enum Cmd {
     Simulate(simulate::SimulateArgs),
     /// The human-driven baseline over many seeds beside the paper's 0 % row (runs in parallel).
     Calibrate(calibrate::CalibrateArgs),
+    /// Write the self-contained viewer page (replay.html) of a run folder.
+    Replay(replay::ReplayArgs),
     /// Check a scenario file; names the offending field on error.
     Validate {
         /// Scenario TOML file.
@@ -80,6 +83,7 @@ fn main() -> anyhow::Result<()> {
     match cli.command {
         Cmd::Simulate(a) => simulate::simulate(a),
         Cmd::Calibrate(a) => calibrate::calibrate(a),
+        Cmd::Replay(a) => replay::replay(a),
         Cmd::Validate { file } => {
             let spec = weave_sim::ScenarioSpec::from_file(&file)?;
             println!(

@@ -45,6 +45,9 @@ pub struct SimulateArgs {
     /// Also write trajectories.csv (one row per vehicle and step).
     #[arg(long)]
     pub trajectories: bool,
+    /// Also write replay.json and the self-contained viewer page replay.html.
+    #[arg(long)]
+    pub replay: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -92,13 +95,23 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     let mut sim = Simulation::new(spec, a.seed);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };
+    let mut recorder =
+        if a.replay { Some(weave_replay::sim::SimRecorder::new(&sim, controller.name(), None)?) } else { None };
+    let mut replay_err = None;
     let pb = progress_bar(sim.progress().1, a.quiet);
     let start = Instant::now();
     let mut io_err = None;
-    sim.run(controller.as_mut(), |s| {
+    // The closure sees the simulation only; the recorder asks the controller for its cell
+    // values, so the loop is driven step by step here.
+    let mut on_step = |s: &Simulation, c: &dyn weave_sim::Controller| {
         if let Some(w) = traj.as_mut() {
             if let Err(e) = w.write_step(s) {
                 io_err.get_or_insert(e);
+            }
+        }
+        if let Some(r) = recorder.as_mut() {
+            if let Err(e) = r.record(s, c) {
+                replay_err.get_or_insert(e);
             }
         }
         let (k, _) = s.progress();
@@ -106,8 +119,15 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             pb.set_position(k);
             pb.set_message(format!("t = {:.0} s, {} vehicles", s.time(), s.vehicles().len()));
         }
-    });
+    };
+    while !sim.finished() {
+        sim.step(controller.as_mut());
+        on_step(&sim, controller.as_ref());
+    }
     pb.finish_and_clear();
+    if let Some(e) = replay_err {
+        return Err(e).context("recording the replay");
+    }
     if let Some(e) = io_err {
         return Err(e).context("writing trajectories.csv");
     }
@@ -117,6 +137,15 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     }
     let m = sim.metrics(controller.as_ref(), wall);
     write_run(&a.out, &sim, &m).with_context(|| format!("writing outputs into {}", a.out.display()))?;
+    write_scenario(&a.out, sim.spec())?;
+    let replay_page = match recorder {
+        Some(r) => {
+            let replay = r.finish();
+            let page = crate::replay::write_outputs(&replay, &a.out)?;
+            Some((page, replay))
+        }
+        None => None,
+    };
     println!(
         "{} / {} / penetration {:.2} / seed {}: speed {:.1} km/h, exit flow {:.0} veh/(lane h), misses {}, collisions {}",
         m.scenario, m.controller, m.penetration, m.seed, m.space_mean_speed_kmh, m.exit_flow_veh_per_lane_h, m.misses, m.collisions
@@ -140,8 +169,19 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         wall,
         m.vehicle_updates as f64 / wall / 1e6
     );
+    if let Some((page, replay)) = &replay_page {
+        crate::replay::print_summary(page, replay);
+    }
     println!("outputs in {}", a.out.display());
     Ok(())
+}
+
+/// The scenario as run (command-line overrides applied), so that the folder is self-describing
+/// and `weave replay` can rebuild a viewer from trajectories.csv.
+fn write_scenario(dir: &std::path::Path, spec: &ScenarioSpec) -> Result<()> {
+    let text = toml::to_string(spec).context("serialising the scenario")?;
+    weave_sim::output::write_atomic(&dir.join("scenario.toml"), text.as_bytes())
+        .with_context(|| format!("writing {}", dir.join("scenario.toml").display()))
 }
 
 #[derive(Args, Debug)]

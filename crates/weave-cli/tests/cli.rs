@@ -169,3 +169,44 @@ fn calibrate_prints_the_table_beside_the_paper_and_writes_it() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--seeds"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn replay_pages_come_from_simulate_and_from_a_trajectory_folder() {
+    let base = std::env::temp_dir().join(format!("weave-cli-replay-{}", std::process::id()));
+    let (direct, rebuilt) = (base.join("direct"), base.join("rebuilt"));
+    let run = |out: &std::path::Path, flag: &str| {
+        let o = weave()
+            .args(["simulate", "--duration", "20", "--seed", "4", "--penetration", "0.5", "--quiet", flag, "--out"])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let said = run(&direct, "--replay");
+    assert!(said.contains("replay.html") && said.contains("101 frames"), "{said}");
+    assert!(direct.join("replay.json").is_file() && direct.join("scenario.toml").is_file());
+    run(&rebuilt, "--trajectories");
+    assert!(!rebuilt.join("replay.html").exists());
+    let o = weave().arg("replay").arg(&rebuilt).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(rebuilt.join("replay.html")).unwrap();
+    assert!(page.contains("weave-replay/1") && page.contains("basel / hdm / 50 % CAV / seed 4"));
+    // The page of the replay.json folder can be rewritten too (after a viewer update).
+    let o = weave().arg("replay").arg(&direct).arg("--out").arg(base.join("again.html")).output().unwrap();
+    assert!(o.status.success());
+    assert_eq!(std::fs::read(base.join("again.html")).unwrap(), std::fs::read(direct.join("replay.html")).unwrap());
+    // A folder without either file says what to run.
+    let empty = base.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = weave().arg("replay").arg(&empty).output().unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("neither replay.json nor trajectories.csv"), "{err}");
+    // A corrupt replay.json is an error naming the file, not a panic.
+    std::fs::write(empty.join("replay.json"), "{\"header\": 1").unwrap();
+    let o = weave().arg("replay").arg(&empty).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("replay.json"));
+    std::fs::remove_dir_all(&base).ok();
+}

@@ -94,4 +94,18 @@ pub trait Controller {
     fn stats(&self) -> Vec<(String, f64)> {
         Vec::new()
     }
+
+    /// Values the controller holds per weaving-zone cell (the upper level's MPC weights), for
+    /// recording and the replay viewer; `None` for controllers without an upper level.
+    fn cell_values(&self) -> Option<CellValues> {
+        None
+    }
+}
+
+/// Per-cell values of a controller at one instant: `values[c * names.len() + j]` is component
+/// `j` (named `names[j]`) of cell `c`, with cells indexed as [`Road::cell_of`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CellValues {
+    pub names: Vec<String>,
+    pub values: Vec<f64>,
 }

@@ -52,7 +52,7 @@ pub mod spec;
 mod validate;
 pub mod vehicle;
 
-pub use controller::{Command, Controller, WorldView};
+pub use controller::{CellValues, Command, Controller, WorldView};
 pub use error::ScenarioError;
 pub use metrics::Metrics;
 pub use road::{Destination, Origin, Road};

@@ -139,6 +139,10 @@ impl Simulation {
     pub fn road(&self) -> &Road {
         &self.road
     }
+    /// Master seed of the run.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
     pub fn spec(&self) -> &ScenarioSpec {
         &self.spec
     }
