@@ -166,7 +166,7 @@ fn record(a: &BenchMpcArgs) -> Result<PathBuf> {
     }
     spec.warmup_s = a.warmup;
     spec.validate()?;
-    let mut sim = Simulation::new(spec, a.seed);
+    let mut sim = Simulation::new(spec, a.seed)?;
     let solver = if a.qp_solver == "clarabel" { SolverKind::Clarabel } else { SolverKind::Structured };
     let mut mpc = MpcController::new(
         weave_control::MpcSettings { solver, ..Default::default() },

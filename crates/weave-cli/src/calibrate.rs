@@ -206,7 +206,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     let runs: Vec<Metrics> = seeds
         .par_iter()
         .map(|&seed| {
-            let mut sim = Simulation::new(spec.clone(), seed);
+            let mut sim = Simulation::new(spec.clone(), seed).expect("validated by load_scenario");
             let mut hdm = weave_control::Hdm;
             let t = Instant::now();
             sim.run(&mut hdm, |_| {});

@@ -227,7 +227,7 @@ pub fn bench_predictor(a: BenchPredictorArgs) -> Result<()> {
         (None, Some(d)) => weave_predict::learned::LearnedPredictor::from_dir(d)?,
         (None, None) => weave_predict::learned::LearnedPredictor::shipped()?,
     };
-    let mut sim = weave_sim::Simulation::new(spec, a.seed);
+    let mut sim = weave_sim::Simulation::new(spec, a.seed)?;
     let horizon = weave_predict::features::T_OUT;
     let mut scenes = Vec::new();
     let mut times = Vec::new();

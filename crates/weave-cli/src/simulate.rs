@@ -92,7 +92,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     let mpc_settings = weave_control::MpcSettings { solver: a.qp_solver, variant: a.mpc_variant, ..Default::default() };
     let mut controller =
         weave_control::build_with_predictor(&a.controller, mpc_settings, predictor).map_err(anyhow::Error::msg)?;
-    let mut sim = Simulation::new(spec, a.seed);
+    let mut sim = Simulation::new(spec, a.seed)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };
     let mut recorder =
@@ -136,7 +136,8 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         w.finish().context("writing trajectories.csv")?;
     }
     let m = sim.metrics(controller.as_ref(), wall);
-    write_run(&a.out, &sim, &m).with_context(|| format!("writing outputs into {}", a.out.display()))?;
+    let timings = sim.timings(controller.as_ref(), wall);
+    write_run(&a.out, &sim, &m, &timings).with_context(|| format!("writing outputs into {}", a.out.display()))?;
     write_scenario(&a.out, sim.spec())?;
     let replay_page = match recorder {
         Some(r) => {
@@ -201,7 +202,7 @@ pub fn bench_sim(a: BenchSimArgs) -> Result<()> {
     let mut best = f64::INFINITY;
     let mut updates = 0;
     for r in 0..a.repeat {
-        let mut sim = Simulation::new(spec.clone(), a.seed);
+        let mut sim = Simulation::new(spec.clone(), a.seed)?;
         let mut c = weave_control::Hdm;
         let t = Instant::now();
         sim.run(&mut c, |_| {});

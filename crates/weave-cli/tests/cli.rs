@@ -39,7 +39,6 @@ fn simulate_writes_outputs_with_the_documented_keys() {
         "in_network_end",
         "queued_end",
         "vehicle_updates",
-        "wall_seconds",
         "seed",
         "scenario",
         "controller",
@@ -107,8 +106,12 @@ fn mpc_controller_and_bench_mpc_report_their_numbers() {
         .unwrap();
     assert!(st.success());
     let m: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("run/metrics.json")).unwrap()).unwrap();
-    for k in ["mpc_solves", "mpc_fallbacks", "mpc_solve_us_median", "mpc_solve_us_p99"] {
+    for k in ["mpc_solves", "mpc_fallbacks"] {
         assert!(m.get(k).is_some(), "metrics.json lacks {k}");
+    }
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("run/timings.json")).unwrap()).unwrap();
+    for k in ["mpc_solve_us_median", "mpc_solve_us_p99", "wall_seconds"] {
+        assert!(t.get(k).is_some() && m.get(k).is_none(), "{k} belongs in timings.json only");
     }
     assert!(m["mpc_solves"].as_f64().unwrap() > 0.0);
     assert_eq!(m["controller"], "mpc");
@@ -209,4 +212,48 @@ fn replay_pages_come_from_simulate_and_from_a_trajectory_folder() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("replay.json"));
     std::fs::remove_dir_all(&base).ok();
+}
+
+#[test]
+fn an_mpc_run_writes_the_same_bytes_for_the_same_seed_with_one_or_two_threads() {
+    let base = std::env::temp_dir().join(format!("weave-cli-determinism-{}", std::process::id()));
+    std::fs::create_dir_all(&base).unwrap();
+    let sc = base.join("short.toml");
+    std::fs::write(&sc, weave_sim_basel().replace("warmup_s = 600.0", "warmup_s = 20.0")).unwrap();
+    let run = |name: &str, threads: &str| {
+        let out = base.join(name);
+        let o = weave()
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["simulate", "--controller", "mpc", "--penetration", "0.5", "--duration", "6", "--seed", "9"])
+            .args(["--trajectories", "--replay", "--quiet", "--scenario"])
+            .arg(&sc)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let a = run("a", "1");
+    let files: Vec<String> = {
+        let mut v: Vec<String> =
+            std::fs::read_dir(&a).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().to_string()).collect();
+        v.sort();
+        v
+    };
+    for f in ["metrics.json", "timings.json", "trajectories.csv", "replay.json", "replay.html", "scenario.toml"] {
+        assert!(files.iter().any(|x| x == f), "{f} written: {files:?}");
+    }
+    for (other, threads) in [("b", "1"), ("c", "2")] {
+        let b = run(other, threads);
+        for f in files.iter().filter(|f| *f != "timings.json") {
+            let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+            assert!(x == y, "{f} differs between two runs of seed 9 (1 thread and {threads})");
+        }
+    }
+    std::fs::remove_dir_all(&base).ok();
+}
+
+fn weave_sim_basel() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/basel.toml")).unwrap()
 }

@@ -11,7 +11,7 @@ use common::{empty, veh};
 fn lone_onramp_cav_completes_its_change_inside_the_zone_without_abandoning_it() {
     let mut s = empty(40.0);
     s.vehicles = vec![veh(0, -100.0, 25.0, "cav", "mainline")];
-    let mut sim = Simulation::new(s, 1);
+    let mut sim = Simulation::new(s, 1).expect("valid scenario");
     let mut mpc = MpcController::default();
     let (mut started, mut done_at) = (None, None);
     while !sim.finished() {
@@ -44,7 +44,7 @@ fn offramp_cav_finds_a_gap_in_dense_main_lane_traffic() {
     // bound for the off-ramp: it must cross lane 1 and reach lane 0 before x = 535 m.
     s.vehicles = (0..11).map(|k| veh(1, -290.0 + 35.0 * k as f64, 20.0, "hv", "mainline")).collect();
     s.vehicles.push(veh(2, -150.0, 20.0, "cav", "offramp"));
-    let mut sim = Simulation::new(s, 2);
+    let mut sim = Simulation::new(s, 2).expect("valid scenario");
     let mut mpc = MpcController::default();
     let mut lane_at_end = None;
     while !sim.finished() && lane_at_end.is_none() {
@@ -72,7 +72,7 @@ fn cav_behind_a_hard_braking_leader_keeps_a_safe_gap() {
     s.scripted =
         vec![ScriptedSpec { lane: 0, x_m: 100.0, profile: vec![[0.0, 25.0], [5.0, 25.0], [9.2, 0.0], [30.0, 0.0]] }];
     s.vehicles = vec![veh(0, 60.0, 25.0, "cav", "mainline")];
-    let mut sim = Simulation::new(s, 3);
+    let mut sim = Simulation::new(s, 3).expect("valid scenario");
     let mut mpc = MpcController::default();
     let mut min_gap = f64::INFINITY;
     while !sim.finished() {
@@ -101,7 +101,7 @@ fn short_peak(penetration: f64, seconds: f64) -> ScenarioSpec {
 #[test]
 fn short_peak_runs_have_no_collisions_at_20_60_100_percent() {
     for (pen, seed) in [(0.2, 1), (0.6, 2), (1.0, 3)] {
-        let mut sim = Simulation::new(short_peak(pen, 20.0), seed);
+        let mut sim = Simulation::new(short_peak(pen, 20.0), seed).expect("valid scenario");
         let mut mpc = MpcController::default();
         sim.run(&mut mpc, |_| {});
         let c = sim.counters();
@@ -114,8 +114,13 @@ fn short_peak_runs_have_no_collisions_at_20_60_100_percent() {
         assert!(fallbacks * 100 <= solves, "penetration {pen}: {fallbacks} fallbacks of {solves} solves");
         assert!(mpc.max_violation() <= 1e-6, "violation {}", mpc.max_violation());
         let stats: std::collections::BTreeMap<String, f64> = mpc.stats().into_iter().collect();
-        for k in ["mpc_solves", "mpc_fallbacks", "mpc_solve_us_median", "mpc_solve_us_p99"] {
+        for k in ["mpc_solves", "mpc_fallbacks"] {
             assert!(stats.contains_key(k));
+        }
+        let timings: std::collections::BTreeMap<String, f64> =
+            weave_sim::Controller::timings(&mpc).into_iter().collect();
+        for k in ["mpc_solve_us_median", "mpc_solve_us_p99"] {
+            assert!(timings.contains_key(k) && !stats.contains_key(k), "{k} is a timing, not a metric");
         }
     }
 }
@@ -125,7 +130,7 @@ fn results_do_not_depend_on_the_thread_count() {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let mut sim = Simulation::new(short_peak(0.5, 10.0), 5);
+            let mut sim = Simulation::new(short_peak(0.5, 10.0), 5).expect("valid scenario");
             let mut mpc = MpcController::default();
             sim.run(&mut mpc, |_| {});
             sim.vehicles().iter().map(|v| (v.id, v.state.x.to_bits(), v.state.y.to_bits())).collect::<Vec<_>>()
@@ -145,7 +150,7 @@ fn ten_minute_peak_runs_have_no_collisions() {
     for (pen, seed) in [(0.2, 1), (0.6, 1), (1.0, 1), (0.2, 2), (0.6, 2), (1.0, 2)] {
         let mut spec = ScenarioSpec::from_toml(&text).unwrap();
         spec.fleet.penetration = pen;
-        let mut sim = Simulation::new(spec, seed);
+        let mut sim = Simulation::new(spec, seed).expect("valid scenario");
         let mut mpc = MpcController::default();
         sim.run(&mut mpc, |_| {});
         assert_eq!(sim.counters().collisions, 0, "penetration {pen}, seed {seed}: {:?}", sim.collision_events());

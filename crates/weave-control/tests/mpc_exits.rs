@@ -17,7 +17,7 @@ fn run(
     mpc: &mut MpcController,
     mut each: impl FnMut(&Simulation, &MpcController),
 ) -> Simulation {
-    let mut sim = Simulation::new(spec, seed);
+    let mut sim = Simulation::new(spec, seed).expect("valid scenario");
     while !sim.finished() {
         sim.step(mpc);
         each(&sim, mpc);

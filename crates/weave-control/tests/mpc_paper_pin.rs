@@ -21,7 +21,7 @@ fn paper_variant_plans_are_unchanged() {
     s.warmup_s = 10.0;
     s.duration_s = 10.0;
     s.fleet.penetration = 0.5;
-    let mut sim = Simulation::new(s, 5);
+    let mut sim = Simulation::new(s, 5).expect("valid scenario");
     let mut mpc = MpcController::new(MpcSettings::paper(), Box::new(ConstantVelocity));
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     let mut steps = 0;

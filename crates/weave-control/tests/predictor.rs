@@ -15,7 +15,7 @@ fn constant_velocity_matches_a_straight_cruise() {
         kind: "hv".into(),
         destination: "mainline".into(),
     }];
-    let sim = Simulation::new(s, 1);
+    let sim = Simulation::new(s, 1).expect("valid scenario");
     let view = sim.view();
     let p = cv(&view);
     assert_eq!(p.len(), 1);

@@ -243,10 +243,10 @@ pub fn scenario_spec(cfg: &DatasetConfig, d: &ScenarioDraw) -> ScenarioSpec {
 /// Run one scenario and extract its samples (flat records).
 pub fn scenario_samples(cfg: &DatasetConfig, d: &ScenarioDraw) -> Result<Vec<f32>, PredictError> {
     let spec = scenario_spec(cfg, d);
-    spec.validate().map_err(|e| PredictError::Config { field: "scenario".into(), why: e.to_string() })?;
     let mut controller = weave_control::build(&cfg.controller, weave_control::MpcSettings::default())
         .map_err(|why| PredictError::Config { field: "controller".into(), why })?;
-    let mut sim = Simulation::new(spec, d.seed);
+    let mut sim = Simulation::new(spec, d.seed)
+        .map_err(|e| PredictError::Config { field: "scenario".into(), why: e.to_string() })?;
     let mut tracks = Tracks::complete();
     let mut data = Vec::new();
     tracks.observe(&sim.view());

@@ -28,7 +28,7 @@ fn features_agree_with_the_recorded_trajectories() {
     assert!(data.len() / SAMPLE_LEN > 20, "too few samples: {}", data.len() / SAMPLE_LEN);
     // The same run, written by the simulator's trajectory writer.
     let path = tmp("traj.csv");
-    let mut sim = Simulation::new(scenario_spec(&cfg, d), d.seed);
+    let mut sim = Simulation::new(scenario_spec(&cfg, d), d.seed).expect("valid scenario");
     let mut w = TrajectoryWriter::create(&path).unwrap();
     let dt = sim.spec().dt_s;
     let warmup = sim.spec().warmup_s;
@@ -91,7 +91,7 @@ fn features_agree_with_the_recorded_trajectories() {
 fn scenes_hold_the_nearest_hvs_of_the_adjacent_lanes_only() {
     let cfg = small();
     let d = &draw_scenarios(&cfg)[1];
-    let mut sim = Simulation::new(scenario_spec(&cfg, d), d.seed);
+    let mut sim = Simulation::new(scenario_spec(&cfg, d), d.seed).expect("valid scenario");
     for _ in 0..300 {
         sim.step(&mut Hdm);
     }

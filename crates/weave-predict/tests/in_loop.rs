@@ -24,7 +24,7 @@ fn the_shipped_model_loads_and_matches_its_card() {
 
 #[test]
 fn predictions_are_the_models_where_it_applies_and_constant_velocity_elsewhere() {
-    let mut sim = Simulation::new(peak(0.5, 20.0), 3);
+    let mut sim = Simulation::new(peak(0.5, 20.0), 3).expect("valid scenario");
     let mut p = LearnedPredictor::shipped().unwrap();
     let mut compared = 0;
     let mut differ = 0;
@@ -60,13 +60,14 @@ fn predictions_are_the_models_where_it_applies_and_constant_velocity_elsewhere()
 fn mpc_with_the_learned_predictor_drives_the_peak_without_collisions() {
     let predictor = Box::new(LearnedPredictor::shipped().unwrap());
     let mut c = weave_control::build_with_predictor("mpc", weave_control::MpcSettings::default(), predictor).unwrap();
-    let mut sim = Simulation::new(peak(0.6, 20.0), 1);
+    let mut sim = Simulation::new(peak(0.6, 20.0), 1).expect("valid scenario");
     sim.run(c.as_mut(), |_| {});
     let m = sim.metrics(c.as_ref(), 1.0);
     assert_eq!(m.collisions, 0);
     let stat = |k: &str| c.stats().into_iter().find(|(n, _)| n == k).map(|(_, v)| v).unwrap();
     assert!(stat("mpc_solves") > 1000.0);
-    assert!(stat("predictor_us_per_step_median") > 0.0);
+    let timing = |k: &str| c.timings().into_iter().find(|(n, _)| n == k).map(|(_, v)| v).unwrap();
+    assert!(timing("predictor_us_per_step_median") > 0.0);
 }
 
 #[test]
@@ -75,7 +76,7 @@ fn predictions_do_not_depend_on_the_thread_count() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let mut p = LearnedPredictor::shipped().unwrap();
-            let mut s2 = Simulation::new(peak(0.5, 10.0), 5);
+            let mut s2 = Simulation::new(peak(0.5, 10.0), 5).expect("valid scenario");
             let mut last = Vec::new();
             for _ in 0..330 {
                 s2.step(&mut Hdm);

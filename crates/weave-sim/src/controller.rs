@@ -90,8 +90,14 @@ pub trait Controller {
     /// Write into `out[k]` the command of the CAV in slot `cavs[k]` of `view.vehicles`.
     fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]);
 
-    /// Controller-specific counters for the metrics (name, value), e.g. solver statistics.
+    /// Controller-specific counters for `metrics.json` (name, value), e.g. solver statistics.
+    /// They must depend on the seed and the scenario only, never on the clock.
     fn stats(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
+
+    /// Controller-specific wall-clock measures for `timings.json` (name, value), e.g. solve times.
+    fn timings(&self) -> Vec<(String, f64)> {
         Vec::new()
     }
 

@@ -101,15 +101,27 @@ pub fn total_rate(d: &DemandSpec, t: f64) -> f64 {
     d.total_veh_h[bin]
 }
 
-/// End of the piecewise-constant interval that contains t.
-fn interval_end(d: &DemandSpec, t: f64) -> f64 {
-    if t < 0.0 {
-        0.0
-    } else if (t / d.bin_s) as usize >= d.total_veh_h.len() - 1 {
-        f64::INFINITY
-    } else {
-        ((t / d.bin_s).floor() + 1.0) * d.bin_s
+/// The piecewise-constant intervals of the demand clipped to [t0, t1): (start, end, rate
+/// [veh/h]). Borders come from the bin index (k * bin_s), never from a time recomputed by
+/// division, so that rounding cannot stall the arrival loop at a border.
+fn intervals(d: &DemandSpec, t0: f64, t1: f64) -> Vec<(f64, f64, f64)> {
+    let mut out = Vec::new();
+    if t0 < 0.0 {
+        out.push((t0, t1.min(0.0), d.warmup_veh_h.unwrap_or(d.total_veh_h[0])));
     }
+    let n = d.total_veh_h.len();
+    for (k, &q) in d.total_veh_h.iter().enumerate() {
+        let start = k as f64 * d.bin_s;
+        if start >= t1 {
+            break;
+        }
+        let end = if k + 1 == n { f64::INFINITY } else { (k + 1) as f64 * d.bin_s };
+        let (a, b) = (start.max(t0), end.min(t1));
+        if a < b {
+            out.push((a, b, q));
+        }
+    }
+    out
 }
 
 /// Arrivals (time, bound for the off-ramp) of one origin over [t0, t1) with share `share` of the
@@ -124,18 +136,18 @@ fn poisson_arrivals(
     rng: &mut ChaCha8Rng,
 ) -> Vec<(f64, bool)> {
     let mut out = Vec::new();
-    let mut t = t0;
-    while t < t1 {
-        let rate = total_rate(d, t) * share / 3600.0;
-        let end = interval_end(d, t).min(t1);
+    for (start, end, q) in intervals(d, t0, t1) {
+        let rate = q * share / 3600.0;
         if rate <= 0.0 {
-            t = end;
             continue;
         }
-        let gap = Exp::new(rate).expect("positive rate").sample(rng);
-        if t + gap >= end {
-            t = end;
-        } else {
+        let exp = Exp::new(rate).expect("positive rate");
+        let mut t = start;
+        loop {
+            let gap = exp.sample(rng);
+            if t + gap >= end {
+                break;
+            }
             t += gap;
             out.push((t, rng.random::<f64>() < p_off));
         }

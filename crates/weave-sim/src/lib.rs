@@ -49,7 +49,7 @@ pub mod road;
 pub mod scripted;
 pub mod sim;
 pub mod spec;
-mod validate;
+pub mod validate;
 pub mod vehicle;
 
 pub use controller::{CellValues, Command, Controller, WorldView};

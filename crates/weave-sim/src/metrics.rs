@@ -58,7 +58,9 @@ pub struct Metrics {
     pub queued_end: u64,
     /// Vehicle state updates (vehicles x steps) over the run.
     pub vehicle_updates: u64,
-    /// Wall-clock time of the run [s] (the only field that differs between identical runs).
+    /// Wall-clock time of the run [s]; not written into `metrics.json` (it is in `timings.json`),
+    /// so that metrics.json is the same bytes for the same seed.
+    #[serde(skip)]
     pub wall_seconds: f64,
     /// Capacity drop, when the run broke down.
     pub capacity: Option<CapacityDrop>,
@@ -69,7 +71,29 @@ pub struct Metrics {
     pub collision_events: Vec<CollisionEvent>,
 }
 
+/// Everything written to `timings.json`: the wall-clock measures, which differ between identical
+/// runs (every other output file is the same bytes for the same seed and scenario).
+#[derive(Clone, Debug, Serialize)]
+pub struct Timings {
+    /// Wall-clock time of the run [s].
+    pub wall_seconds: f64,
+    /// Vehicle state updates per wall-clock second.
+    pub vehicle_updates_per_s: f64,
+    /// The controller's timings ([`Controller::timings`]), written as top-level keys.
+    #[serde(flatten)]
+    pub controller: std::collections::BTreeMap<String, f64>,
+}
+
 impl Simulation {
+    /// The wall-clock measures of the run so far.
+    pub fn timings(&self, controller: &dyn Controller, wall_seconds: f64) -> Timings {
+        Timings {
+            wall_seconds,
+            vehicle_updates_per_s: if wall_seconds > 0.0 { self.vehicle_updates as f64 / wall_seconds } else { 0.0 },
+            controller: controller.timings().into_iter().collect(),
+        }
+    }
+
     /// The metrics of the run so far (the measured period covers the full minutes recorded).
     pub fn metrics(&self, controller: &dyn Controller, wall_seconds: f64) -> Metrics {
         let mut tot = self.total.clone();

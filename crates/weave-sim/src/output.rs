@@ -2,7 +2,8 @@
 //!
 //! | file | content |
 //! |---|---|
-//! | `metrics.json` | [`Metrics`] |
+//! | `metrics.json` | [`Metrics`]: the same bytes for the same seed and scenario |
+//! | `timings.json` | [`Timings`]: wall-clock measures (the only file that differs between identical runs) |
 //! | `cumulative.csv` | [`CumulativeRow`](crate::detectors::CumulativeRow) every `record_interval_s` |
 //! | `aggregates.csv` | [`AggregateRow`](crate::detectors::AggregateRow) per minute |
 //! | `trajectories.csv` | one row per vehicle and step (optional) |
@@ -11,7 +12,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use crate::metrics::Metrics;
+use crate::metrics::{Metrics, Timings};
 use crate::sim::Simulation;
 
 /// Write `bytes` to `path` atomically.
@@ -39,12 +40,17 @@ fn csv_bytes<T: serde::Serialize>(rows: &[T]) -> std::io::Result<Vec<u8>> {
     w.into_inner().map_err(|e| std::io::Error::other(e.to_string()))
 }
 
-/// Write `metrics.json`, `cumulative.csv` and `aggregates.csv` into `dir`.
-pub fn write_run(dir: &Path, sim: &Simulation, metrics: &Metrics) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    let mut json = serde_json::to_vec_pretty(metrics).map_err(std::io::Error::other)?;
+fn json_bytes<T: serde::Serialize>(value: &T) -> std::io::Result<Vec<u8>> {
+    let mut json = serde_json::to_vec_pretty(value).map_err(std::io::Error::other)?;
     json.push(b'\n');
-    write_atomic(&dir.join("metrics.json"), &json)?;
+    Ok(json)
+}
+
+/// Write `metrics.json`, `timings.json`, `cumulative.csv` and `aggregates.csv` into `dir`.
+pub fn write_run(dir: &Path, sim: &Simulation, metrics: &Metrics, timings: &Timings) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    write_atomic(&dir.join("metrics.json"), &json_bytes(metrics)?)?;
+    write_atomic(&dir.join("timings.json"), &json_bytes(timings)?)?;
     write_atomic(&dir.join("cumulative.csv"), &csv_bytes(sim.cumulative())?)?;
     write_atomic(&dir.join("aggregates.csv"), &csv_bytes(sim.aggregates())?)?;
     Ok(())

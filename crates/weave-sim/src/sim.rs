@@ -81,8 +81,10 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// A new run of `spec` with master seed `seed` (penetration taken from `spec.fleet`).
-    pub fn new(spec: ScenarioSpec, seed: u64) -> Self {
+    /// A new run of `spec` with master seed `seed` (penetration taken from `spec.fleet`). The
+    /// spec is validated first: a spec built in code gets the same errors as a file.
+    pub fn new(spec: ScenarioSpec, seed: u64) -> Result<Self, crate::ScenarioError> {
+        spec.validate()?;
         let road = Road::from_spec(&spec.road);
         let arrivals = generate(&spec, seed);
         let steps_total = (spec.total_s() / spec.dt_s).round() as u64;
@@ -114,7 +116,7 @@ impl Simulation {
         sim.place_initial_vehicles();
         sim.index.rebuild(&sim.road, &sim.vehicles);
         sim.record_cumulative();
-        sim
+        Ok(sim)
     }
 
     /// Simulation time [s]; negative during the warm-up, 0 at its end.

@@ -5,6 +5,27 @@ use crate::spec::{Dist, DriverSpec, ScenarioSpec};
 
 type R = Result<(), ScenarioError>;
 
+/// Bounds that keep every run finite in time and memory (docs/scenario.md, "Limits").
+pub mod limits {
+    /// Smallest step [s]: below it a run of any length has too many steps.
+    pub const MIN_DT_S: f64 = 0.01;
+    /// Largest step [s].
+    pub const MAX_DT_S: f64 = 1.0;
+    /// Longest measured period and longest warm-up [s] (one day each).
+    pub const MAX_DURATION_S: f64 = 86_400.0;
+    /// Largest demand of any bin and of the warm-up [veh/h] (about four times a four-lane
+    /// motorway's capacity).
+    pub const MAX_DEMAND_VEH_H: f64 = 40_000.0;
+    /// Most demand bins.
+    pub const MAX_BINS: usize = 100_000;
+    /// Longest road segment (upstream, weaving zone, downstream) [m].
+    pub const MAX_SEGMENT_M: f64 = 20_000.0;
+    /// Most cells per lane.
+    pub const MAX_CELLS_PER_LANE: u16 = 1_000;
+    /// Most initial vehicles and most scripted vehicles.
+    pub const MAX_PLACED_VEHICLES: usize = 10_000;
+}
+
 fn finite(field: &str, v: f64) -> R {
     if v.is_finite() {
         Ok(())
@@ -121,38 +142,57 @@ impl ScenarioSpec {
         if self.name.trim().is_empty() {
             return Err(ScenarioError::invalid("name", "must not be empty"));
         }
-        positive("dt_s", self.dt_s)?;
-        if self.dt_s > 1.0 {
-            return Err(ScenarioError::invalid("dt_s", format!("must be at most 1 s, got {}", self.dt_s)));
-        }
+        in_range("dt_s", self.dt_s, limits::MIN_DT_S, limits::MAX_DT_S)?;
         positive("duration_s", self.duration_s)?;
-        non_negative("warmup_s", self.warmup_s)?;
+        in_range("duration_s", self.duration_s, 0.0, limits::MAX_DURATION_S)?;
+        in_range("warmup_s", self.warmup_s, 0.0, limits::MAX_DURATION_S)?;
         positive("record_interval_s", self.record_interval_s)?;
+        if self.record_interval_s < self.dt_s {
+            return Err(ScenarioError::invalid(
+                "record_interval_s",
+                format!("must be at least dt_s = {}, got {}", self.dt_s, self.record_interval_s),
+            ));
+        }
+        for (name, n) in [("scripted", self.scripted.len()), ("vehicles", self.vehicles.len())] {
+            if n > limits::MAX_PLACED_VEHICLES {
+                return Err(ScenarioError::invalid(
+                    name,
+                    format!("at most {} entries, got {n}", limits::MAX_PLACED_VEHICLES),
+                ));
+            }
+        }
 
         let r = &self.road;
         if !(1..=4).contains(&r.main_lanes) {
             return Err(ScenarioError::invalid("road.main_lanes", format!("must be 1 to 4, got {}", r.main_lanes)));
         }
-        positive("road.lane_width_m", r.lane_width_m)?;
-        positive("road.speed_limit_kmh", r.speed_limit_kmh)?;
-        non_negative("road.upstream_m", r.upstream_m)?;
+        in_range("road.lane_width_m", r.lane_width_m, 1.0, 10.0)?;
+        in_range("road.speed_limit_kmh", r.speed_limit_kmh, 1.0, 300.0)?;
+        in_range("road.upstream_m", r.upstream_m, 0.0, limits::MAX_SEGMENT_M)?;
         positive("road.weaving_m", r.weaving_m)?;
-        non_negative("road.downstream_m", r.downstream_m)?;
-        if r.cells_per_lane == 0 {
-            return Err(ScenarioError::invalid("road.cells_per_lane", "must be at least 1"));
+        in_range("road.weaving_m", r.weaving_m, 0.0, limits::MAX_SEGMENT_M)?;
+        in_range("road.downstream_m", r.downstream_m, 0.0, limits::MAX_SEGMENT_M)?;
+        if r.cells_per_lane == 0 || r.cells_per_lane > limits::MAX_CELLS_PER_LANE {
+            return Err(ScenarioError::invalid(
+                "road.cells_per_lane",
+                format!("must be 1 to {}, got {}", limits::MAX_CELLS_PER_LANE, r.cells_per_lane),
+            ));
         }
         let lanes = r.main_lanes + u8::from(r.auxiliary_lane);
 
         if let Some(dm) = &self.demand {
             positive("demand.bin_s", dm.bin_s)?;
-            if dm.total_veh_h.is_empty() {
-                return Err(ScenarioError::invalid("demand.total_veh_h", "must list at least one bin"));
+            if dm.total_veh_h.is_empty() || dm.total_veh_h.len() > limits::MAX_BINS {
+                return Err(ScenarioError::invalid(
+                    "demand.total_veh_h",
+                    format!("must list 1 to {} bins, got {}", limits::MAX_BINS, dm.total_veh_h.len()),
+                ));
             }
             for (i, &q) in dm.total_veh_h.iter().enumerate() {
-                non_negative(&format!("demand.total_veh_h[{i}]"), q)?;
+                in_range(&format!("demand.total_veh_h[{i}]"), q, 0.0, limits::MAX_DEMAND_VEH_H)?;
             }
             if let Some(q) = dm.warmup_veh_h {
-                non_negative("demand.warmup_veh_h", q)?;
+                in_range("demand.warmup_veh_h", q, 0.0, limits::MAX_DEMAND_VEH_H)?;
             }
             let od = dm.od;
             for (n, v) in [("ff", od.ff), ("fr", od.fr), ("rf", od.rf), ("rr", od.rr)] {

@@ -21,7 +21,7 @@ impl Controller for Humans {
 }
 
 fn default_hour(seed: u64) -> Metrics {
-    let mut sim = Simulation::new(ScenarioSpec::basel(), seed);
+    let mut sim = Simulation::new(ScenarioSpec::basel(), seed).expect("valid scenario");
     sim.run(&mut Humans, |_| {});
     sim.metrics(&Humans, 0.0)
 }
@@ -94,7 +94,7 @@ fn peak_metrics(yield_share: f64, safe_decel_urgent: Option<f64>, seed: u64) -> 
     let mut s = common::peak(10.0);
     s.drivers.weaving.yield_share = yield_share;
     s.drivers.weaving.safe_decel_urgent = safe_decel_urgent;
-    let mut sim = Simulation::new(s, seed);
+    let mut sim = Simulation::new(s, seed).expect("valid scenario");
     let mut requests = 0;
     sim.run(&mut Humans, |sim| {
         for v in sim.vehicles() {

@@ -46,7 +46,7 @@ fn symmetric_traffic_on_the_road_does_not_trigger_a_change() {
         common::vehicle(0, 40.0, 25.0, "mainline"),
         common::vehicle(1, 40.0, 25.0, "mainline"),
     ];
-    let mut sim = Simulation::new(s, 1);
+    let mut sim = Simulation::new(s, 1).expect("valid scenario");
     let view = sim.view();
     let a = lane_change_accels(&view, 0, &view.vehicles[0].driver.idm, 1);
     assert!((a.own_after - a.own_before).abs() < 1e-12);
@@ -62,7 +62,7 @@ fn mandatory_change_toward_the_destination() {
     // A vehicle on main lane 1 bound for the off-ramp moves to lane 0 inside the weaving zone.
     let mut s = common::empty_basel(60.0);
     s.vehicles = vec![common::vehicle(1, -50.0, 25.0, "offramp")];
-    let mut sim = Simulation::new(s, 3);
+    let mut sim = Simulation::new(s, 3).expect("valid scenario");
     let mut hdm = Hdm;
     let mut lane_at_end = None;
     while !sim.finished() && !sim.vehicles().is_empty() {

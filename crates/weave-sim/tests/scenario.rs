@@ -72,3 +72,63 @@ fn bad_weaving_cooperation_settings_are_named() {
     let e = with("yield_share = 1.0", "yield_sahre = 1.0").unwrap_err();
     assert!(e.to_string().contains("yield_sahre"), "{e}");
 }
+
+/// Generate the arrivals of `spec` on a thread; fail if it takes longer than 20 s (a hang).
+fn arrivals_within_time_bound(spec: ScenarioSpec) -> usize {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(weave_sim::demand::generate(&spec, 5).len());
+    });
+    rx.recv_timeout(std::time::Duration::from_secs(20)).expect("arrival generation ended within 20 s")
+}
+
+#[test]
+fn bins_that_are_not_whole_steps_do_not_stall_the_arrivals() {
+    // Before: the bin border was recomputed from t, and rounding (0.7 * k / 0.7 < k) kept t at
+    // the border forever.
+    for (bin, n) in [(0.7, 10), (29.9, 4), (0.1, 30), (1e-3, 7)] {
+        let mut spec = ScenarioSpec::basel();
+        spec.warmup_s = 3.0;
+        spec.duration_s = bin * n as f64 + 5.0;
+        let d = spec.demand.as_mut().unwrap();
+        d.bin_s = bin;
+        d.total_veh_h = vec![3600.0; n];
+        d.warmup_veh_h = Some(3600.0);
+        spec.validate().unwrap();
+        let count = arrivals_within_time_bound(spec.clone());
+        // 3600 veh/h = 1 veh/s over warm-up + duration: a Poisson count near that.
+        let expected = spec.warmup_s + spec.duration_s;
+        assert!((count as f64 - expected).abs() < 6.0 * expected.sqrt() + 6.0, "bin {bin}: {count} vs {expected}");
+    }
+}
+
+#[test]
+fn limits_keep_a_run_finite_and_name_the_field() {
+    let cases = [
+        ("warmup_veh_h = 4240.0", "warmup_veh_h = 1e308", "demand.warmup_veh_h"),
+        ("dt_s = 0.2", "dt_s = 1e-9", "dt_s"),
+        ("duration_s = 3600.0", "duration_s = 1e12", "duration_s"),
+        ("warmup_s = 600.0", "warmup_s = 1e300", "warmup_s"),
+        ("upstream_m = 300.0", "upstream_m = 1e9", "road.upstream_m"),
+        ("cells_per_lane = 20", "cells_per_lane = 60000", "road.cells_per_lane"),
+        ("record_interval_s = 10.0", "record_interval_s = 1e-6", "record_interval_s"),
+        ("lane_width_m = 3.75", "lane_width_m = 1e6", "road.lane_width_m"),
+    ];
+    for (from, to, field) in cases {
+        let e = with(from, to).unwrap_err();
+        assert_eq!(e.field(), field, "{to}: {e}");
+    }
+    let e = with("total_veh_h = [", "total_veh_h = [1e9, ").unwrap_err();
+    assert_eq!(e.field(), "demand.total_veh_h[0]", "{e}");
+}
+
+#[test]
+fn the_library_constructor_validates_its_spec() {
+    let mut spec = ScenarioSpec::basel();
+    spec.demand.as_mut().unwrap().total_veh_h.clear();
+    let e = weave_sim::Simulation::new(spec, 1).err().expect("an empty demand is refused");
+    assert_eq!(e.field(), "demand.total_veh_h", "{e}");
+    let mut spec = ScenarioSpec::basel();
+    spec.dt_s = 0.0;
+    assert_eq!(weave_sim::Simulation::new(spec, 1).err().unwrap().field(), "dt_s");
+}

@@ -36,7 +36,7 @@ impl Controller for Cruise {
 fn lone_onramp_vehicle_completes_its_change_inside_the_zone() {
     let mut s = common::empty_basel(60.0);
     s.vehicles = vec![common::vehicle(0, -100.0, 25.0, "mainline")];
-    let mut sim = Simulation::new(s, 1);
+    let mut sim = Simulation::new(s, 1).expect("valid scenario");
     let mut done_at = None;
     while !sim.finished() && !sim.vehicles().is_empty() {
         sim.step(&mut Hdm);
@@ -61,7 +61,7 @@ fn assert_conservation(sim: &Simulation) {
 #[test]
 fn peak_runs_have_no_collisions_and_conserve_vehicles() {
     for seed in [1, 2, 3] {
-        let mut sim = Simulation::new(common::peak(10.0), seed);
+        let mut sim = Simulation::new(common::peak(10.0), seed).expect("valid scenario");
         sim.run(&mut Hdm, |_| {});
         let c = sim.counters();
         assert_eq!(c.collisions, 0, "seed {seed}: {:?}", sim.collision_events());
@@ -76,7 +76,7 @@ fn peak_runs_have_no_collisions_and_conserve_vehicles() {
 fn mixed_fleet_with_hdm_has_no_collisions() {
     let mut s = common::peak(10.0);
     s.fleet.penetration = 0.5;
-    let mut sim = Simulation::new(s, 4);
+    let mut sim = Simulation::new(s, 4).expect("valid scenario");
     sim.run(&mut Hdm, |_| {});
     assert_eq!(sim.counters().collisions, 0);
     assert!(sim.vehicles().iter().any(|v| v.kind == VehicleKind::Cav));
@@ -86,12 +86,12 @@ fn mixed_fleet_with_hdm_has_no_collisions() {
 fn run_bytes(seed: u64, penetration: f64, dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     let mut s = common::peak(3.0);
     s.fleet.penetration = penetration;
-    let mut sim = Simulation::new(s, seed);
+    let mut sim = Simulation::new(s, seed).expect("valid scenario");
     let mut w = TrajectoryWriter::create(&dir.join("trajectories.csv")).unwrap();
     sim.run(&mut Hdm, |s| w.write_step(s).unwrap());
     w.finish().unwrap();
     let m = sim.metrics(&Hdm, 0.0);
-    write_run(dir, &sim, &m).unwrap();
+    write_run(dir, &sim, &m, &sim.timings(&Hdm, 0.0)).unwrap();
     ["metrics.json", "cumulative.csv", "aggregates.csv", "trajectories.csv"]
         .iter()
         .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
@@ -116,7 +116,7 @@ fn controller_and_penetration_do_not_change_the_arrival_process() {
     let arrivals = |pen: f64, cruise: bool| {
         let mut s = common::peak(3.0);
         s.fleet.penetration = pen;
-        let mut sim = Simulation::new(s, 11);
+        let mut sim = Simulation::new(s, 11).expect("valid scenario");
         if cruise {
             sim.run(&mut Cruise, |_| {});
         } else {
@@ -139,7 +139,7 @@ fn controller_and_penetration_do_not_change_the_arrival_process() {
 
 #[test]
 fn cell_state_counts_vehicles_in_the_zone() {
-    let mut sim = Simulation::new(common::peak(1.0), 2);
+    let mut sim = Simulation::new(common::peak(1.0), 2).expect("valid scenario");
     sim.run(&mut Hdm, |_| {});
     let cells = sim.cell_states();
     assert_eq!(cells.len(), 60);
@@ -155,7 +155,7 @@ fn cell_state_counts_vehicles_in_the_zone() {
 fn platoon_follows_the_scripted_leader_without_collision() {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/platoon.toml")).unwrap();
     let spec = weave_sim::ScenarioSpec::from_toml(&text).unwrap();
-    let mut sim = Simulation::new(spec, 1);
+    let mut sim = Simulation::new(spec, 1).expect("valid scenario");
     let mut min_gap = f64::INFINITY;
     while !sim.finished() {
         sim.step(&mut Hdm);
@@ -178,7 +178,7 @@ fn hdm_cavs_reproduce_the_hv_only_run() {
     let run = |pen: f64| {
         let mut s = common::peak(3.0);
         s.fleet.penetration = pen;
-        let mut sim = Simulation::new(s, 9);
+        let mut sim = Simulation::new(s, 9).expect("valid scenario");
         sim.run(&mut Hdm, |_| {});
         (sim.aggregates().to_vec(), sim.cumulative().to_vec())
     };
@@ -198,7 +198,7 @@ fn insertion_behind_a_leader_faster_than_the_limit_is_not_blocked() {
     // 94 km/h is a speed whose float value v satisfies v * 10 / 10 < v.
     s.drivers.desired_speed_kmh = weave_sim::spec::Dist::Fixed { value: 94.0 };
     s.road.speed_limit_kmh = 120.0;
-    let mut sim = Simulation::new(s, 12);
+    let mut sim = Simulation::new(s, 12).expect("valid scenario");
     sim.run(&mut Hdm, |_| {});
     assert!(sim.vehicles().iter().any(|v| v.id < 2), "a fast leader left the road");
     assert!(sim.counters().arrived > 8);

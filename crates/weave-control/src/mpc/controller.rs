@@ -241,4 +241,8 @@ impl Controller for MpcController {
     fn stats(&self) -> Vec<(String, f64)> {
         self.stats.to_pairs()
     }
+
+    fn timings(&self) -> Vec<(String, f64)> {
+        self.stats.timing_pairs()
+    }
 }

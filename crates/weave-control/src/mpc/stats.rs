@@ -1,4 +1,4 @@
-//! Counters and timings of the MPC controller, reported in `metrics.json`.
+//! Counters of the MPC controller (reported in `metrics.json`) and its timings (`timings.json`).
 
 use std::collections::BTreeMap;
 
@@ -59,23 +59,29 @@ impl MpcStats {
         self.blocked_changes += u64::from(p.change_blocked);
     }
 
-    /// (name, value) pairs for the metrics.
+    /// Wall-clock (name, value) pairs for `timings.json` [us].
+    pub fn timing_pairs(&self) -> Vec<(String, f64)> {
+        vec![
+            ("mpc_solve_us_median".into(), quantile(&self.solve_us, 0.5)),
+            ("mpc_solve_us_p99".into(), quantile(&self.solve_us, 0.99)),
+            ("mpc_decision_us_median".into(), quantile(&self.decision_us, 0.5)),
+            ("mpc_decision_us_p99".into(), quantile(&self.decision_us, 0.99)),
+            ("predictor_us_per_step_median".into(), quantile(&self.predict_us, 0.5)),
+            ("predictor_us_per_step_p99".into(), quantile(&self.predict_us, 0.99)),
+        ]
+    }
+
+    /// Counter (name, value) pairs for `metrics.json` (deterministic for a seed).
     pub fn to_pairs(&self) -> Vec<(String, f64)> {
         [
             ("mpc_solves".to_string(), self.solves as f64),
             ("mpc_failed_solves".into(), self.failures as f64),
             ("mpc_fallbacks".into(), self.fallbacks as f64),
-            ("mpc_solve_us_median".into(), quantile(&self.solve_us, 0.5)),
-            ("mpc_solve_us_p99".into(), quantile(&self.solve_us, 0.99)),
-            ("mpc_decision_us_median".into(), quantile(&self.decision_us, 0.5)),
-            ("mpc_decision_us_p99".into(), quantile(&self.decision_us, 0.99)),
             ("mpc_max_violation".into(), self.max_violation),
             ("mpc_seeking_steps".into(), self.seeking_steps as f64),
             ("mpc_yielding_steps".into(), self.yielding_steps as f64),
             ("mpc_blocked_changes".into(), self.blocked_changes as f64),
             ("mpc_guarded_commands".into(), self.guarded as f64),
-            ("predictor_us_per_step_median".into(), quantile(&self.predict_us, 0.5)),
-            ("predictor_us_per_step_p99".into(), quantile(&self.predict_us, 0.99)),
         ]
         .into_iter()
         .chain(self.failed_by_status.iter().map(|(k, v)| (format!("mpc_failed_{k}"), *v as f64)))

@@ -40,7 +40,7 @@ pub fn recorded_run(duration_s: f64, with_cells: bool, config: Option<ReplayConf
     spec.fleet.penetration = 0.5;
     spec.duration_s = duration_s;
     spec.warmup_s = 120.0;
-    let mut sim = Simulation::new(spec, 7);
+    let mut sim = Simulation::new(spec, 7).expect("valid scenario");
     let cells = sim.road().cell_count();
     let mut hdm = Hdm;
     let mut wc = WithCells { inner: Hdm, cells, time: 0.0 };
