@@ -90,6 +90,13 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         Box::new(weave_control::ConstantVelocity)
     };
     let mpc_settings = weave_control::MpcSettings { solver: a.qp_solver, variant: a.mpc_variant, ..Default::default() };
+    if a.controller == "mpc" {
+        // A learned predictor knows one step and horizon; refuse a scenario it cannot serve
+        // rather than predict at constant velocity without saying so.
+        predictor
+            .supports(mpc_settings.config.horizon, spec.dt_s)
+            .map_err(|why| anyhow::anyhow!("{why}: use `--predictor cv` for this scenario"))?;
+    }
     let mut controller =
         weave_control::build_with_predictor(&a.controller, mpc_settings, predictor).map_err(anyhow::Error::msg)?;
     let mut sim = Simulation::new(spec, a.seed)?;

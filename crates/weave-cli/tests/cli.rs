@@ -257,3 +257,28 @@ fn an_mpc_run_writes_the_same_bytes_for_the_same_seed_with_one_or_two_threads() 
 fn weave_sim_basel() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/basel.toml")).unwrap()
 }
+
+#[test]
+fn the_learned_predictor_refuses_a_scenario_step_it_was_not_trained_for() {
+    let base = std::env::temp_dir().join(format!("weave-cli-dt-{}", std::process::id()));
+    std::fs::create_dir_all(&base).unwrap();
+    let sc = base.join("fine.toml");
+    let text = weave_sim_basel().replace("warmup_s = 600.0", "warmup_s = 4.0").replace("dt_s = 0.2", "dt_s = 0.1");
+    std::fs::write(&sc, text).unwrap();
+    let run = |predictor: &str| {
+        weave()
+            .args(["simulate", "--controller", "mpc", "--penetration", "0.5", "--duration", "2", "--quiet"])
+            .args(["--predictor", predictor, "--scenario"])
+            .arg(&sc)
+            .arg("--out")
+            .arg(base.join(predictor))
+            .output()
+            .unwrap()
+    };
+    let o = run("evolve");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("dt_s") && err.contains("--predictor cv"), "{err}");
+    assert!(run("cv").status.success());
+    std::fs::remove_dir_all(&base).ok();
+}

@@ -64,6 +64,13 @@ pub trait TrajectoryPredictor: Send {
 
     /// For each scene, the trajectories of its HVs in the order of `scene.hvs`.
     fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>>;
+
+    /// Whether the predictor can predict `horizon` steps of `dt` seconds (a learned model only
+    /// knows the step and horizon it was trained for); the error says what it supports. The
+    /// MPC predicts at constant velocity where this fails and counts those steps.
+    fn supports(&self, _horizon: usize, _dt: f64) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Constant velocity: every vehicle keeps its speed and course (heading plus slip angle), except

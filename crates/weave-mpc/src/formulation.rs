@@ -52,7 +52,9 @@ impl MpcWeights {
     pub const CONVENTIONAL: MpcWeights = MpcWeights { effort: 0.05, exit_x: 0.25, exit_y: 0.5, vel: 0.5, acc: 0.05 };
 }
 
-/// Algorithm settings with their defaults.
+/// Algorithm settings with their defaults. `dt`, `circle_radius` and `lane_width` are fixed by
+/// the scenario: the closed-loop controller (`weave-control`) overwrites them from the world at
+/// every step, so the defaults here only serve QPs built by hand and recorded QP sets.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MpcConfig {
     /// Horizon P [steps] (16).

@@ -71,9 +71,21 @@ impl TrajectoryPredictor for LearnedPredictor {
         &self.name
     }
 
+    fn supports(&self, horizon: usize, dt: f64) -> Result<(), String> {
+        if horizon != T_OUT || (dt - MODEL_DT).abs() > 1e-9 {
+            return Err(format!(
+                "the learned predictor `{}` was trained for {T_OUT} steps of {MODEL_DT} s; asked for {horizon} steps of \
+                 {dt} s (scenario dt_s)",
+                self.name
+            ));
+        }
+        Ok(())
+    }
+
     fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {
         self.tracks.observe(view);
-        if horizon != T_OUT || (dt - MODEL_DT).abs() > 1e-9 {
+        // A guard only: the MPC asks `supports` first and counts the steps it falls back.
+        if self.supports(horizon, dt).is_err() {
             return ConstantVelocity.predict(view, scenes, horizon, dt);
         }
         // Every HV of every scene gets the model's prediction; scenes without HVs stay empty.

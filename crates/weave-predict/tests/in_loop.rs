@@ -91,3 +91,21 @@ fn predictions_do_not_depend_on_the_thread_count() {
     assert!(!a.is_empty());
     assert_eq!(a, b);
 }
+
+#[test]
+fn the_learned_predictor_says_which_step_and_horizon_it_serves() {
+    let p = LearnedPredictor::shipped().unwrap();
+    assert!(p.supports(16, 0.2).is_ok());
+    let e = p.supports(16, 0.1).unwrap_err();
+    assert!(e.contains("dt_s") && e.contains("0.2"), "{e}");
+    assert!(p.supports(8, 0.2).is_err());
+    // In the loop, the MPC predicts at constant velocity there and counts the steps.
+    let mut spec = peak(0.5, 4.0);
+    spec.dt_s = 0.1;
+    spec.warmup_s = 4.0;
+    let mut c = weave_control::build_with_predictor("mpc", weave_control::MpcSettings::default(), Box::new(p)).unwrap();
+    let mut sim = Simulation::new(spec, 2).expect("valid scenario");
+    sim.run(c.as_mut(), |_| {});
+    let stat = |k: &str| c.stats().into_iter().find(|(n, _)| n == k).map(|(_, v)| v).unwrap();
+    assert!(stat("predictor_unsupported_steps") > 0.0);
+}

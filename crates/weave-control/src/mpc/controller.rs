@@ -17,7 +17,7 @@ use weave_sim::{Command, Controller, WorldView};
 
 use super::exits::{plan_exits, ExitPlan, GapKey};
 use super::problem::lane_options;
-use super::settings::{MpcSettings, MpcVariant};
+use super::settings::{scenario_config, MpcSettings, MpcVariant};
 use super::stats::MpcStats;
 use crate::predictor::{scenes, ConstantVelocity, Trajectory, TrajectoryPredictor};
 
@@ -165,12 +165,20 @@ impl Controller for MpcController {
     }
 
     fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
+        // The step, the lane width and the circles come from the world, never from defaults
+        // that another scenario would contradict.
+        self.settings.config = scenario_config(self.settings.config, view);
         let horizon = self.settings.config.horizon;
         // One batched prediction for the scenes of all CAVs; each CAV uses the predictions made
         // for its own scene (an HV it needs outside its scene is predicted at constant velocity).
         let scenes = scenes(view, cavs);
         let t = Instant::now();
-        let preds = self.predictor.predict(view, &scenes, horizon, view.dt);
+        let preds = if self.predictor.supports(horizon, view.dt).is_ok() {
+            self.predictor.predict(view, &scenes, horizon, view.dt)
+        } else {
+            self.stats.predictor_unsupported_steps += 1;
+            ConstantVelocity.predict(view, &scenes, horizon, view.dt)
+        };
         self.stats.predict_us.push(t.elapsed().as_secs_f64() * 1e6);
         let hv: Vec<BTreeMap<usize, Trajectory>> =
             scenes.into_iter().zip(preds).map(|(sc, p)| sc.hvs.into_iter().zip(p).collect()).collect();

@@ -6,6 +6,7 @@ use std::str::FromStr;
 
 use weave_mpc::formulation::{MpcConfig, MpcWeights};
 use weave_mpc::SolverKind;
+use weave_sim::WorldView;
 
 /// Which formulation the CAVs run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -167,5 +168,32 @@ impl MpcSettings {
         check(self.sensing_range_m.is_finite() && self.sensing_range_m > 0.0, "sensing_range_m", "must be positive")?;
         check(self.politeness.is_finite() && self.politeness >= 0.0, "politeness", "must be non-negative")?;
         self.exits.validate()
+    }
+}
+
+/// Radius [m] of three equal circles at the front axle, the centre of gravity and the rear axle
+/// (offsets +l_f, 0, -l_r) that cover a `length` x `width` rectangle centred on the centre of
+/// gravity, rounded up to 0.1 m: the largest of the corner distances from the end circles,
+/// sqrt((L/2 - l)^2 + (W/2)^2), and the half-way points between circles, sqrt((l/2)^2 + (W/2)^2).
+/// 1.5 m for the default 5 m x 2 m car with l_f = l_r = 1.4 m.
+pub fn covering_radius(length: f64, width: f64, lf: f64, lr: f64) -> f64 {
+    let hw = 0.5 * width;
+    let r = [(0.5 * length - lf).abs(), (0.5 * length - lr).abs(), 0.5 * lf, 0.5 * lr]
+        .into_iter()
+        .map(|d| d.hypot(hw))
+        .fold(0.0, f64::max);
+    (r * 10.0 - 1e-9).ceil() / 10.0
+}
+
+/// `config` with the quantities the scenario fixes taken from the world: the step dt, the lane
+/// width and the circle radius of the fleet's vehicles ([`covering_radius`]). The horizon (in
+/// steps) and the other settings stay as configured.
+pub fn scenario_config(config: MpcConfig, view: &WorldView<'_>) -> MpcConfig {
+    let f = view.fleet;
+    MpcConfig {
+        dt: view.dt,
+        lane_width: view.road.lane_width,
+        circle_radius: covering_radius(f.length_m, f.width_m, f.lf_m, f.lr_m),
+        ..config
     }
 }

@@ -28,6 +28,9 @@ pub struct MpcStats {
     pub blocked_changes: u64,
     /// Commands capped by the contact guard (`weave` variant).
     pub guarded: u64,
+    /// Steps predicted at constant velocity because the predictor does not support the run's
+    /// step or the MPC horizon ([`crate::TrajectoryPredictor::supports`]).
+    pub predictor_unsupported_steps: u64,
 }
 
 /// The q-quantile of `v` (0 when empty).
@@ -82,6 +85,7 @@ impl MpcStats {
             ("mpc_yielding_steps".into(), self.yielding_steps as f64),
             ("mpc_blocked_changes".into(), self.blocked_changes as f64),
             ("mpc_guarded_commands".into(), self.guarded as f64),
+            ("predictor_unsupported_steps".into(), self.predictor_unsupported_steps as f64),
         ]
         .into_iter()
         .chain(self.failed_by_status.iter().map(|(k, v)| (format!("mpc_failed_{k}"), *v as f64)))
