@@ -221,6 +221,7 @@ pub fn bench_predictor(a: BenchPredictorArgs) -> Result<()> {
                 hidden: hidden.parse().context("--untrained: hidden")?,
                 graph_hidden: graph_hidden.parse().context("--untrained: graph_hidden")?,
             };
+            cfg.validate().map_err(|why| anyhow::anyhow!("--untrained: {why}"))?;
             let m = weave_predict::model::TrajectoryModel::new(&cfg, &weave_predict::Device::flex());
             weave_predict::learned::LearnedPredictor::new(kind, m)
         }

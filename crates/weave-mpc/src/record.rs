@@ -100,6 +100,15 @@ fn encode(p: &LaneProblem) -> Vec<u8> {
     e.0
 }
 
+/// Largest horizon a recorded QP may have [steps] (the default is 16).
+pub const MAX_HORIZON: usize = 1000;
+/// Most neighbours a recorded QP may have (the controller uses at most 6).
+pub const MAX_NEIGHBOURS: u32 = 256;
+
+fn invalid(msg: String) -> io::Error {
+    io::Error::new(io::ErrorKind::InvalidData, msg)
+}
+
 fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
     let mut d = Dec(bytes);
     let x0 = [d.f()?, d.f()?, d.f()?, d.f()?];
@@ -110,6 +119,9 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
     let v_target = if version >= 2 { d.f()? } else { v_free };
     let weights = MpcWeights { effort: d.f()?, exit_x: d.f()?, exit_y: d.f()?, vel: d.f()?, acc: d.f()? };
     let horizon = d.u()? as usize;
+    if !(1..=MAX_HORIZON).contains(&horizon) {
+        return Err(invalid(format!("config.horizon = {horizon}, must be 1 to {MAX_HORIZON}")));
+    }
     let config = MpcConfig {
         horizon,
         dt: d.f()?,
@@ -126,6 +138,9 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
         reference.push([d.f()?, d.f()?, d.f()?, d.f()?]);
     }
     let count = d.u()?;
+    if count > MAX_NEIGHBOURS {
+        return Err(invalid(format!("neighbours = {count}, at most {MAX_NEIGHBOURS}")));
+    }
     let mut neighbours = Vec::new();
     for _ in 0..count {
         let role = match d.b()? {
@@ -141,7 +156,10 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
         }
         neighbours.push(Neighbour { traj, speed, role, lf: nlf, lr: nlr });
     }
-    Ok(LaneProblem {
+    if !d.0.is_empty() {
+        return Err(invalid(format!("{} bytes after the last neighbour", d.0.len())));
+    }
+    let p = LaneProblem {
         x0,
         lf,
         lr,
@@ -159,7 +177,50 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
         neighbours,
         weights,
         config,
-    })
+    };
+    check_finite(&p)?;
+    Ok(p)
+}
+
+/// Every number of a recorded problem must be finite (a NaN would reach the solver).
+fn check_finite(p: &LaneProblem) -> io::Result<()> {
+    let c = p.config;
+    let w = p.weights;
+    let named = [
+        ("x0", p.x0.iter().all(|v| v.is_finite())),
+        ("lf, lr", p.lf.is_finite() && p.lr.is_finite()),
+        ("y_terminal, y_min, y_max", p.y_terminal.is_finite() && p.y_min.is_finite() && p.y_max.is_finite()),
+        ("v_max", p.v_max.is_finite()),
+        ("u_min, u_max", p.u_min.iter().chain(&p.u_max).all(|v| v.is_finite())),
+        ("px_hat, y_dest, v_free, v_target", [p.px_hat, p.y_dest, p.v_free, p.v_target].iter().all(|v| v.is_finite())),
+        ("weights", [w.effort, w.exit_x, w.exit_y, w.vel, w.acc].iter().all(|v| v.is_finite())),
+        (
+            "config",
+            [
+                c.dt,
+                c.chi,
+                c.circle_radius,
+                c.margin,
+                c.time_gap_leader,
+                c.time_gap_follower,
+                c.max_heading,
+                c.lane_width,
+            ]
+            .iter()
+            .all(|v| v.is_finite()),
+        ),
+        ("reference", p.reference.iter().flatten().all(|v| v.is_finite())),
+        (
+            "neighbours",
+            p.neighbours.iter().all(|n| {
+                [n.speed, n.lf, n.lr].iter().all(|v| v.is_finite()) && n.traj.iter().flatten().all(|v| v.is_finite())
+            }),
+        ),
+    ];
+    match named.iter().find(|(_, ok)| !ok) {
+        Some((field, _)) => Err(invalid(format!("`{field}` holds a number that is not finite"))),
+        None => Ok(()),
+    }
 }
 
 /// Write a QP set with a header text.
@@ -189,8 +250,11 @@ pub fn read_set(r: &mut impl Read) -> io::Result<(String, Vec<LaneProblem>)> {
     let header = String::from_utf8(d.take(k)?.to_vec()).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))?;
     let mut problems = Vec::new();
     while !d.0.is_empty() {
-        let l = d.u()? as usize;
-        problems.push(decode(d.take(l)?, version)?);
+        let offset = all.len() - d.0.len();
+        let at = |e: io::Error| invalid(format!("QP record {} at byte offset {offset}: {e}", problems.len()));
+        let l = d.u().map_err(at)? as usize;
+        let record = d.take(l).map_err(at)?;
+        problems.push(decode(record, version).map_err(at)?);
     }
     Ok((header, problems))
 }

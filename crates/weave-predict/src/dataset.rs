@@ -168,13 +168,30 @@ impl Dataset {
         }
         let mut bytes = Vec::new();
         r.read_to_end(&mut bytes).map_err(io)?;
-        if bytes.len() != header.samples * SAMPLE_LEN * 4 {
+        if Some(bytes.len()) != header.samples.checked_mul(SAMPLE_LEN * 4) {
             return Err(PredictError::Format {
                 path: path.to_path_buf(),
                 why: format!("{} bytes of records, header says {} samples", bytes.len(), header.samples),
             });
         }
-        let data = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let data: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        // Every record must describe at most K nodes with finite values: the model and the
+        // feature code index nodes by the record's count.
+        let start = magic.len() + line.len();
+        for (i, rec) in data.chunks_exact(SAMPLE_LEN).enumerate() {
+            let offset = start + i * SAMPLE_LEN * 4;
+            let bad = |why: String| PredictError::Format {
+                path: path.to_path_buf(),
+                why: format!("record {i} at byte offset {offset}: {why}"),
+            };
+            let n = rec[0];
+            if !(n.fract() == 0.0 && (0.0..=K as f32).contains(&n)) {
+                return Err(bad(format!("node count {n}, must be a whole number 0 to {K}")));
+            }
+            if let Some(j) = rec.iter().position(|v| !v.is_finite()) {
+                return Err(bad(format!("value {j} is not finite")));
+            }
+        }
         Ok(Self { header, data })
     }
 

@@ -75,6 +75,7 @@ pub fn model_from_card(
 ) -> Result<(ModelCard, TrajectoryModel), PredictError> {
     let card: ModelCard =
         serde_json::from_slice(card).map_err(|e| PredictError::Format { path: dir.join(CARD), why: e.to_string() })?;
+    card.config.validate().map_err(|why| PredictError::Format { path: dir.join(CARD), why })?;
     let wpath = dir.join(WEIGHTS);
     let sha = sha256_hex(&weights);
     if sha != card.sha256 {

@@ -48,6 +48,7 @@ impl TrainConfig {
 
     pub fn validate(&self) -> Result<(), PredictError> {
         let bad = |field: &str, why: &str| Err(PredictError::Config { field: field.into(), why: why.into() });
+        self.model.validate().map_err(|why| PredictError::Config { field: "model".into(), why })?;
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             return bad("learning_rate", "must be positive");
         }

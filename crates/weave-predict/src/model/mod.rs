@@ -88,9 +88,23 @@ fn default_graph_hidden() -> usize {
     8
 }
 
+/// Largest `hidden` and `graph_hidden` a model may have (the shipped model uses 16 and 8): a
+/// hand-edited card must not be able to ask for any size.
+pub const MAX_WIDTH: usize = 512;
+
 impl ModelConfig {
     pub fn new(kind: ModelKind) -> Self {
         Self { kind, hidden: 16, graph_hidden: default_graph_hidden() }
+    }
+
+    /// Check the sizes; the error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        for (field, v) in [("config.hidden", self.hidden), ("config.graph_hidden", self.graph_hidden)] {
+            if !(1..=MAX_WIDTH).contains(&v) {
+                return Err(format!("`{field}` = {v}, must be 1 to {MAX_WIDTH}"));
+            }
+        }
+        Ok(())
     }
 }
 
