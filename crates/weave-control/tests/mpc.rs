@@ -158,3 +158,36 @@ fn ten_minute_peak_runs_have_no_collisions() {
         assert!(fallbacks * 1000 <= solves, "penetration {pen}, seed {seed}: {fallbacks} fallbacks");
     }
 }
+
+#[test]
+fn the_creep_behind_a_stopped_leader_stops() {
+    // The soft safety terms let a stopped CAV creep towards a standing leader; the creep must
+    // end with a gap above the contact guard's 1 m, not go on until contact.
+    let mut s = empty(90.0);
+    s.road.auxiliary_lane = false;
+    s.road.main_lanes = 1;
+    s.road.upstream_m = 0.0;
+    s.road.weaving_m = 2000.0;
+    s.road.downstream_m = 0.0;
+    s.scripted =
+        vec![ScriptedSpec { lane: 0, x_m: 100.0, profile: vec![[0.0, 25.0], [5.0, 25.0], [9.2, 0.0], [90.0, 0.0]] }];
+    s.vehicles = vec![veh(0, 60.0, 25.0, "cav", "mainline")];
+    let mut sim = Simulation::new(s, 3).expect("valid scenario");
+    let mut mpc = MpcController::default();
+    let (mut x_at_60, mut min_gap) = (None, f64::INFINITY);
+    while !sim.finished() {
+        sim.step(&mut mpc);
+        let v = sim.vehicles();
+        min_gap = min_gap.min(v[1].gap_to(&v[0]));
+        if x_at_60.is_none() && sim.time() >= 60.0 {
+            x_at_60 = Some(v[1].state.x);
+        }
+    }
+    let v = sim.vehicles();
+    let crept = v[1].state.x - x_at_60.unwrap();
+    eprintln!("gap at the end {:.3} m, min {min_gap:.3} m, crept {crept:.4} m over the last 30 s", v[1].gap_to(&v[0]));
+    assert_eq!(sim.counters().collisions, 0);
+    assert!(min_gap > 1.0, "min gap {min_gap}");
+    assert!(crept < 0.05, "crept {crept} m in the last 30 s");
+    assert!(v[1].state.speed < 0.01, "still at {} m/s", v[1].state.speed);
+}

@@ -85,6 +85,7 @@ fn random_feasible_problems_have_the_same_optimum_as_clarabel() {
 fn random_infeasible_problems_are_reported_infeasible() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut st = StructuredSolver::default();
+    let mut checked = 0;
     for i in 0..20 {
         let mut p = random_problem(&mut rng);
         // The terminal lane centre outside the lateral bounds, or a lane change at standstill.
@@ -106,7 +107,11 @@ fn random_infeasible_problems_are_reported_infeasible() {
         let b = st.solve(&qp);
         assert!(!a.status.is_usable(), "problem {i}: clarabel solved it");
         assert_eq!(b.status, QpStatus::PrimalInfeasible, "problem {i}");
+        checked += 1;
     }
+    // Both constructions must have produced cases (the first can be skipped when the random
+    // terminal lane lies inside the bounds anyway).
+    assert!(checked >= 15, "only {checked} of 20 problems were infeasible by construction");
 }
 
 #[test]

@@ -109,3 +109,75 @@ fn the_learned_predictor_says_which_step_and_horizon_it_serves() {
     let stat = |k: &str| c.stats().into_iter().find(|(n, _)| n == k).map(|(_, v)| v).unwrap();
     assert!(stat("predictor_unsupported_steps") > 0.0);
 }
+
+#[test]
+fn the_shipped_model_is_accurate_on_a_small_held_out_set() {
+    use weave_predict::dataset::{generate, Dataset, DatasetConfig};
+    use weave_predict::eval::{cv_errors, model_errors};
+    // Scenarios drawn from seed 500: neither the shipped model's training data (seed 100) nor
+    // the test seeds 1-5.
+    let dir = std::env::temp_dir().join(format!("weave-heldout-{}", std::process::id()));
+    let cfg = DatasetConfig { scenarios: 4, seed: 500, warmup_s: 60.0, duration_s: 40.0, ..DatasetConfig::default() };
+    generate(&cfg, "held-out", &dir, || {}).unwrap();
+    let ds = Dataset::read(&dir.join("train.wpd")).unwrap();
+    assert!(ds.len() > 200, "{} samples", ds.len());
+    let card = LearnedPredictor::shipped_card().unwrap();
+    let (_, model) = weave_predict::store::load_model(
+        std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/evolve")),
+        &weave_predict::Device::flex(),
+    )
+    .unwrap();
+    let ours = model_errors(&model, &ds, 256).overall();
+    let cv = cv_errors(&ds).overall();
+    eprintln!(
+        "held-out: {} samples, model {ours:.4} m, constant velocity {cv:.4} m, card {:.4} m",
+        ds.len(),
+        card.val_rmse_m
+    );
+    assert!(ours < 0.9 * cv, "model {ours} m vs constant velocity {cv} m");
+    assert!(
+        ours < 1.5 * card.val_rmse_m && ours > 0.5 * card.val_rmse_m,
+        "model {ours} m vs card {} m",
+        card.val_rmse_m
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+fn assert_safe_run(spec: ScenarioSpec, seed: u64, label: &str) {
+    let predictor = Box::new(LearnedPredictor::shipped().unwrap());
+    let mut c = weave_control::build_with_predictor("mpc", weave_control::MpcSettings::default(), predictor).unwrap();
+    let mut sim = Simulation::new(spec, seed).expect("valid scenario");
+    sim.run(c.as_mut(), |_| {});
+    assert_eq!(sim.counters().collisions, 0, "{label}: {:?}", sim.collision_events());
+    for r in sim.cumulative() {
+        assert_eq!(r.arrived, r.queued + r.in_network + r.departed, "{label}: vehicles conserved");
+    }
+    let stat = |k: &str| c.stats().into_iter().find(|(n, _)| n == k).map(|(_, v)| v).unwrap();
+    assert!(stat("mpc_solves") > 1000.0, "{label}");
+    assert!(stat("mpc_fallbacks") * 1000.0 <= stat("mpc_solves"), "{label}: {} fallbacks", stat("mpc_fallbacks"));
+    assert_eq!(stat("predictor_unsupported_steps"), 0.0, "{label}: the learned model served every step");
+}
+
+/// The default path (MPC with the shipped learned predictor) for two minutes of the peak at
+/// 60 % CAVs: no collision, vehicles conserved, at most one fallback per thousand QPs.
+#[test]
+fn two_minutes_of_the_peak_with_the_learned_predictor_are_safe() {
+    let mut spec = peak(0.6, 120.0);
+    spec.warmup_s = 30.0;
+    assert_safe_run(spec, 2, "peak 60 %, seed 2, 2 min");
+}
+
+/// The long safety check on the default path (learned predictor; the constant-velocity one is
+/// `weave-control`'s `ten_minute_peak_runs_have_no_collisions`): 10-minute peak runs at 20, 60
+/// and 100 %. Tens of minutes on 2 cores:
+/// `cargo test --release --workspace --test in_loop -- --ignored`.
+#[test]
+#[ignore = "10-minute closed-loop runs; run with --release -- --ignored"]
+fn ten_minute_peak_runs_with_the_learned_predictor_have_no_collisions() {
+    let text = include_str!("../../../scenarios/basel_peak.toml");
+    for (pen, seed) in [(0.2, 1), (0.6, 1), (1.0, 1), (0.2, 2), (0.6, 2), (1.0, 2)] {
+        let mut spec = ScenarioSpec::from_toml(text).unwrap();
+        spec.fleet.penetration = pen;
+        assert_safe_run(spec, seed, &format!("penetration {pen}, seed {seed}"));
+    }
+}

@@ -26,7 +26,17 @@ fn node_block(k: usize) -> std::ops::Range<usize> {
     o..o + NODE_LEN
 }
 
+/// burn's random initialisation draws from one generator per backend, shared by every thread:
+/// a test that seeds it and initialises a model (or trains) holds this lock, so that tests
+/// running in parallel cannot draw between the seed and the draws it is meant to fix.
+static BURN_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn burn_rng() -> std::sync::MutexGuard<'static, ()> {
+    BURN_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn untrained(kind: ModelKind, seed: u64) -> TrajectoryModel {
+    let _rng = burn_rng();
     let device = Device::flex();
     device.seed(seed);
     TrajectoryModel::new(&ModelConfig::new(kind), &device)
@@ -34,6 +44,7 @@ fn untrained(kind: ModelKind, seed: u64) -> TrajectoryModel {
 
 /// A model with its zero-initialised last layer moved, so that outputs depend on the inputs.
 fn perturbed(kind: ModelKind) -> TrajectoryModel {
+    let _rng = burn_rng();
     let device = Device::flex().autodiff();
     device.seed(3);
     let mut m = TrajectoryModel::new(&ModelConfig::new(kind), &device);
@@ -141,8 +152,11 @@ fn an_untrained_model_predicts_constant_velocity_and_save_load_is_exact() {
 fn a_tiny_batch_is_overfitted() {
     let (dir, tr, _, _) = data("overfit", small());
     let device = Device::flex().autodiff();
-    device.seed(7);
-    let mut m = TrajectoryModel::new(&ModelConfig::new(ModelKind::Evolve), &device);
+    let mut m = {
+        let _rng = burn_rng();
+        device.seed(7);
+        TrajectoryModel::new(&ModelConfig::new(ModelKind::Evolve), &device)
+    };
     let mut optim = burn::optim::AdamConfig::new().init();
     let samples: Vec<Sample<'_>> = (0..8).map(|i| tr.sample(i * 7 % tr.len())).collect();
     let b = Batch::new(&samples, &device);
@@ -170,7 +184,11 @@ fn brief_training_beats_constant_velocity_on_held_out_scenarios_and_resumes_exac
         ..TrainConfig::new(ModelConfig::new(ModelKind::Evolve))
     };
     let out = dir.join("model");
-    let done = train(&tc, &tr, &va, &dir, &out, |_| {}).unwrap();
+    // Each training seeds burn's generator and draws its initial weights from it.
+    let done = {
+        let _rng = burn_rng();
+        train(&tc, &tr, &va, &dir, &out, |_| {}).unwrap()
+    };
     assert!(!done.resumed);
     let (_, model) = weave_predict::store::load_model(&out, &Device::flex()).unwrap();
     let ours = model_errors(&model, &te, 128).overall();
@@ -178,11 +196,17 @@ fn brief_training_beats_constant_velocity_on_held_out_scenarios_and_resumes_exac
     assert!(ours < cv, "trained {ours:.4} m vs constant velocity {cv:.4} m");
     // Interrupted after the first epoch and resumed: the same weights as the uninterrupted run.
     let out1 = dir.join("resumed");
-    train(&TrainConfig { epochs: 1, ..tc.clone() }, &tr, &va, &dir, &out1, |_| {}).unwrap();
+    {
+        let _rng = burn_rng();
+        train(&TrainConfig { epochs: 1, ..tc.clone() }, &tr, &va, &dir, &out1, |_| {}).unwrap();
+    }
     let state = out1.join("checkpoint/state.json");
     let text = std::fs::read_to_string(&state).unwrap().replace("\"epochs\": 1", "\"epochs\": 2");
     std::fs::write(&state, text).unwrap();
-    let again = train(&tc, &tr, &va, &dir, &out1, |_| {}).unwrap();
+    let again = {
+        let _rng = burn_rng();
+        train(&tc, &tr, &va, &dir, &out1, |_| {}).unwrap()
+    };
     assert!(again.resumed);
     let device = Device::flex();
     // The last weights of both runs (the kept best ones might be those of the first epoch).

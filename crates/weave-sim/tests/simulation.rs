@@ -204,3 +204,41 @@ fn insertion_behind_a_leader_faster_than_the_limit_is_not_blocked() {
     assert!(sim.counters().arrived > 8);
     assert!(sim.queued() <= 1, "{} vehicles still queued", sim.queued());
 }
+
+#[test]
+fn cell_states_match_a_hand_computed_case() {
+    use weave_sim::spec::InitialVehicleSpec;
+    let veh = |lane: u8, x: f64, v: f64, dest: &str| InitialVehicleSpec {
+        lane,
+        x_m: x,
+        speed_mps: v,
+        kind: "hv".into(),
+        destination: dest.into(),
+    };
+    let mut s = weave_sim::ScenarioSpec::basel();
+    s.demand = None;
+    s.warmup_s = 0.0;
+    s.duration_s = 1.0;
+    // 20 cells of 26.75 m per lane. Lane 1, cell 0 (x in [0, 26.75)): two mainline cars at 20
+    // and 30 m/s and one off-ramp car at 10 m/s -> count 3, mean 20 m/s, occupancy 1/3.
+    // Lane 0, cell 19 (x in [508.25, 535)): one mainline car -> occupancy 1. Lane 2 at x = 600
+    // is outside the zone; lane 0 at x = -50 (on-ramp) too.
+    s.vehicles = vec![
+        veh(1, 2.0, 20.0, "mainline"),
+        veh(1, 12.0, 30.0, "mainline"),
+        veh(1, 24.0, 10.0, "offramp"),
+        veh(0, 520.0, 15.0, "mainline"),
+        veh(2, 600.0, 25.0, "mainline"),
+        veh(0, -50.0, 25.0, "mainline"),
+    ];
+    let sim = Simulation::new(s, 1).expect("valid scenario");
+    let cells = sim.cell_states();
+    assert_eq!(cells.len(), 60);
+    let a = &cells[20];
+    assert_eq!(a.count, 3);
+    assert!((a.mean_speed - 20.0).abs() < 1e-12 && (a.lane_change_occupancy - 1.0 / 3.0).abs() < 1e-12, "{a:?}");
+    let b = &cells[19];
+    assert_eq!((b.count, b.mean_speed, b.lane_change_occupancy), (1, 15.0, 1.0));
+    let others: u32 = cells.iter().enumerate().filter(|(i, _)| *i != 19 && *i != 20).map(|(_, c)| c.count).sum();
+    assert_eq!(others, 0, "every other cell is empty");
+}
