@@ -26,11 +26,20 @@ pub mod limits {
     pub const MAX_PLACED_VEHICLES: usize = 10_000;
 }
 
+/// A number as a person reads it: 1e308 rather than 309 digits.
+fn num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 fn finite(field: &str, v: f64) -> R {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(ScenarioError::invalid(field, format!("must be a finite number, got {v}")))
+        Err(ScenarioError::invalid(field, format!("must be a finite number, got {}", num(v))))
     }
 }
 
@@ -39,7 +48,7 @@ fn positive(field: &str, v: f64) -> R {
     if v > 0.0 {
         Ok(())
     } else {
-        Err(ScenarioError::invalid(field, format!("must be positive, got {v}")))
+        Err(ScenarioError::invalid(field, format!("must be positive, got {}", num(v))))
     }
 }
 
@@ -48,7 +57,7 @@ fn non_negative(field: &str, v: f64) -> R {
     if v >= 0.0 {
         Ok(())
     } else {
-        Err(ScenarioError::invalid(field, format!("must not be negative, got {v}")))
+        Err(ScenarioError::invalid(field, format!("must not be negative, got {}", num(v))))
     }
 }
 
@@ -57,7 +66,7 @@ fn in_range(field: &str, v: f64, lo: f64, hi: f64) -> R {
     if (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(ScenarioError::invalid(field, format!("must lie in [{lo}, {hi}], got {v}")))
+        Err(ScenarioError::invalid(field, format!("must lie in [{lo}, {hi}], got {}", num(v))))
     }
 }
 
