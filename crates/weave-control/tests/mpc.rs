@@ -60,18 +60,27 @@ fn offramp_cav_finds_a_gap_in_dense_main_lane_traffic() {
     assert_eq!(sim.counters().misses, 0);
 }
 
-#[test]
-fn cav_behind_a_hard_braking_leader_keeps_a_safe_gap() {
-    let mut s = empty(30.0);
+/// One lane of 2 km; a scripted leader 40 m ahead brakes from 25 m/s to standstill at 6 m/s^2
+/// (t = 5 to 9.2 s) and stands until `duration`; a CAV follows at 25 m/s.
+fn behind_a_braking_leader(duration: f64) -> ScenarioSpec {
+    let mut s = empty(duration);
     s.road.auxiliary_lane = false;
     s.road.main_lanes = 1;
     s.road.upstream_m = 0.0;
     s.road.weaving_m = 2000.0;
     s.road.downstream_m = 0.0;
-    // 25 m/s to standstill at 6 m/s^2.
-    s.scripted =
-        vec![ScriptedSpec { lane: 0, x_m: 100.0, profile: vec![[0.0, 25.0], [5.0, 25.0], [9.2, 0.0], [30.0, 0.0]] }];
+    s.scripted = vec![ScriptedSpec {
+        lane: 0,
+        x_m: 100.0,
+        profile: vec![[0.0, 25.0], [5.0, 25.0], [9.2, 0.0], [duration, 0.0]],
+    }];
     s.vehicles = vec![veh(0, 60.0, 25.0, "cav", "mainline")];
+    s
+}
+
+#[test]
+fn cav_behind_a_hard_braking_leader_keeps_a_safe_gap() {
+    let s = behind_a_braking_leader(30.0);
     let mut sim = Simulation::new(s, 3).expect("valid scenario");
     let mut mpc = MpcController::default();
     let mut min_gap = f64::INFINITY;
@@ -163,15 +172,7 @@ fn ten_minute_peak_runs_have_no_collisions() {
 fn the_creep_behind_a_stopped_leader_stops() {
     // The soft safety terms let a stopped CAV creep towards a standing leader; the creep must
     // end with a gap above the contact guard's 1 m, not go on until contact.
-    let mut s = empty(90.0);
-    s.road.auxiliary_lane = false;
-    s.road.main_lanes = 1;
-    s.road.upstream_m = 0.0;
-    s.road.weaving_m = 2000.0;
-    s.road.downstream_m = 0.0;
-    s.scripted =
-        vec![ScriptedSpec { lane: 0, x_m: 100.0, profile: vec![[0.0, 25.0], [5.0, 25.0], [9.2, 0.0], [90.0, 0.0]] }];
-    s.vehicles = vec![veh(0, 60.0, 25.0, "cav", "mainline")];
+    let s = behind_a_braking_leader(90.0);
     let mut sim = Simulation::new(s, 3).expect("valid scenario");
     let mut mpc = MpcController::default();
     let (mut x_at_60, mut min_gap) = (None, f64::INFINITY);
