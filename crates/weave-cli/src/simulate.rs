@@ -108,28 +108,25 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     let pb = progress_bar(sim.progress().1, a.quiet);
     let start = Instant::now();
     let mut io_err = None;
-    // The closure sees the simulation only; the recorder asks the controller for its cell
-    // values, so the loop is driven step by step here.
-    let mut on_step = |s: &Simulation, c: &dyn weave_sim::Controller| {
+    while !sim.finished() {
+        sim.step(controller.as_mut());
         if let Some(w) = traj.as_mut() {
-            if let Err(e) = w.write_step(s) {
+            if let Err(e) = w.write_step(&sim) {
                 io_err.get_or_insert(e);
             }
         }
+        // Stepped here rather than through `Simulation::run`: the recorder also asks the
+        // controller for its cell values.
         if let Some(r) = recorder.as_mut() {
-            if let Err(e) = r.record(s, c) {
+            if let Err(e) = r.record(&sim, controller.as_ref()) {
                 replay_err.get_or_insert(e);
             }
         }
-        let (k, _) = s.progress();
+        let (k, _) = sim.progress();
         if k % 50 == 0 {
             pb.set_position(k);
-            pb.set_message(format!("t = {:.0} s, {} vehicles", s.time(), s.vehicles().len()));
+            pb.set_message(format!("t = {:.0} s, {} vehicles", sim.time(), sim.vehicles().len()));
         }
-    };
-    while !sim.finished() {
-        sim.step(controller.as_mut());
-        on_step(&sim, controller.as_ref());
     }
     pb.finish_and_clear();
     if let Some(e) = replay_err {

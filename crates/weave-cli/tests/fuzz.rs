@@ -161,30 +161,32 @@ fn scenario_case(text: String) -> Result<String, String> {
     Ok(format!("{arrivals} arrivals, {} vehicles", sim.vehicles().len()))
 }
 
-fn check_error(label: &str, e: &str) {
-    assert!(!e.trim().is_empty(), "{label}: an error without a message");
+/// Count one case's outcome into (ok, errors); an error must carry a message.
+fn tally<T>(label: &str, r: Result<T, String>, counts: &mut (u32, u32)) {
+    match r {
+        Ok(_) => counts.0 += 1,
+        Err(e) => {
+            assert!(!e.trim().is_empty(), "{label}: an error without a message");
+            counts.1 += 1;
+        }
+    }
 }
 
 #[test]
 fn mutated_scenarios_end_in_ok_or_a_named_error() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
-    let (mut ok, mut err) = (0, 0);
+    let mut counts = (0, 0);
     let start = Instant::now();
     for name in ["basel.toml", "basel_peak.toml", "platoon.toml"] {
         let text = std::fs::read_to_string(Path::new(root).join(name)).unwrap();
         for k in 0..80 {
             let mutated = mutate_text(&text, &mut rng);
             let label = format!("{name} mutation {k}");
-            match bounded(&label, move || scenario_case(mutated)) {
-                Ok(_) => ok += 1,
-                Err(e) => {
-                    check_error(&label, &e);
-                    err += 1;
-                }
-            }
+            tally(&label, bounded(&label, move || scenario_case(mutated)), &mut counts);
         }
     }
+    let (ok, err) = counts;
     eprintln!("scenarios: {} cases, {ok} ok, {err} errors, {:.1} s", ok + err, start.elapsed().as_secs_f64());
     assert!(ok > 20 && err > 20, "the mutations reach both outcomes: {ok} ok, {err} errors");
 }
@@ -215,7 +217,7 @@ fn mutated_qp_sets_end_in_ok_or_an_error_and_solve_without_panic() {
         at += 4 + len;
     }
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let (mut ok, mut err) = (0, 0);
+    let mut counts = (0, 0);
     let start = Instant::now();
     for k in 0..80 {
         let mutated = mutate_bytes(&bytes, &targets, &mut rng);
@@ -229,13 +231,7 @@ fn mutated_qp_sets_end_in_ok_or_an_error_and_solve_without_panic() {
             }
             Ok(set.len())
         });
-        match r {
-            Ok(_) => ok += 1,
-            Err(e) => {
-                check_error(&label, &e);
-                err += 1;
-            }
-        }
+        tally(&label, r, &mut counts);
     }
     // The horizon of 0 and of 2^32 - 1 from the issue, directly.
     for h in [0u32, u32::MAX] {
@@ -244,6 +240,7 @@ fn mutated_qp_sets_end_in_ok_or_an_error_and_solve_without_panic() {
         let e = weave_mpc::record::read_set(&mut v.as_slice()).unwrap_err().to_string();
         assert!(e.contains("config.horizon") && e.contains("byte offset"), "{e}");
     }
+    let (ok, err) = counts;
     eprintln!("QP sets: {} cases, {ok} ok, {err} errors, {:.1} s", ok + err, start.elapsed().as_secs_f64());
     assert!(ok > 5 && err > 20, "{ok} ok, {err} errors");
 }
@@ -265,7 +262,7 @@ fn mutated_datasets_and_model_cards_end_in_ok_or_an_error() {
         .flat_map(|i| [header_end + i * sample_bytes, header_end + i * sample_bytes + 100])
         .collect();
     let mut rng = ChaCha8Rng::seed_from_u64(8);
-    let (mut ok, mut err) = (0, 0);
+    let mut counts = (0, 0);
     let start = Instant::now();
     for k in 0..80 {
         let mutated = mutate_bytes(&bytes, &targets, &mut rng);
@@ -287,13 +284,7 @@ fn mutated_datasets_and_model_cards_end_in_ok_or_an_error() {
             }
             Ok(ds.len())
         });
-        match r {
-            Ok(_) => ok += 1,
-            Err(e) => {
-                check_error(&label, &e);
-                err += 1;
-            }
-        }
+        tally(&label, r, &mut counts);
     }
     // A record with more than K nodes, named with its offset.
     let mut v = bytes.clone();
@@ -301,6 +292,7 @@ fn mutated_datasets_and_model_cards_end_in_ok_or_an_error() {
     std::fs::write(dir.join("k.wpd"), &v).unwrap();
     let e = Dataset::read(&dir.join("k.wpd")).unwrap_err().to_string();
     assert!(e.contains("record 0") && e.contains("byte offset") && e.contains("node count"), "{e}");
+    let (ok, err) = counts;
     eprintln!("datasets: {} cases, {ok} ok, {err} errors, {:.1} s", ok + err, start.elapsed().as_secs_f64());
     assert!(ok > 5 && err > 20, "{ok} ok, {err} errors");
 
@@ -308,7 +300,7 @@ fn mutated_datasets_and_model_cards_end_in_ok_or_an_error() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/evolve");
     let card = std::fs::read_to_string(Path::new(root).join("card.json")).unwrap();
     let weights = std::fs::read(Path::new(root).join("model.bpk")).unwrap();
-    let (mut ok, mut err) = (0, 0);
+    let mut counts = (0, 0);
     let start = Instant::now();
     for k in 0..60 {
         let mutated = mutate_text(&card, &mut rng);
@@ -324,13 +316,7 @@ fn mutated_datasets_and_model_cards_end_in_ok_or_an_error() {
             .map(|_| ())
             .map_err(|e| e.to_string())
         });
-        match r {
-            Ok(()) => ok += 1,
-            Err(e) => {
-                check_error(&label, &e);
-                err += 1;
-            }
-        }
+        tally(&label, r, &mut counts);
     }
     let huge = card.replacen("\"hidden\": 16", "\"hidden\": 1000000000000", 1);
     assert_ne!(huge, card);
@@ -344,6 +330,7 @@ fn mutated_datasets_and_model_cards_end_in_ok_or_an_error() {
     .unwrap()
     .to_string();
     assert!(e.contains("config.hidden"), "{e}");
+    let (ok, err) = counts;
     eprintln!("model cards: {} cases, {ok} ok, {err} errors, {:.1} s", ok + err, start.elapsed().as_secs_f64());
     assert!(err > 10, "{ok} ok, {err} errors");
     std::fs::remove_dir_all(&dir).ok();

@@ -88,11 +88,10 @@ impl RoadGeometry {
     /// Whether `lane` is a destination lane of a vehicle bound for the off-ramp (`off_ramp`) or
     /// the mainline, as `weave_sim::Road::is_destination_lane`.
     pub fn is_destination_lane(&self, lane: u8, off_ramp: bool) -> bool {
-        match (self.auxiliary, off_ramp) {
-            (true, true) => lane == 0,
-            (true, false) => lane >= 1,
-            (false, true) => lane == 0,
-            (false, false) => true,
+        if off_ramp {
+            lane == 0
+        } else {
+            !self.auxiliary || lane >= 1
         }
     }
 }

@@ -92,15 +92,6 @@ pub fn dimensions(f: &FleetSpec) -> Dimensions {
     Dimensions { length: f.length_m, width: f.width_m, bicycle: BicycleParams { lf: f.lf_m, lr: f.lr_m } }
 }
 
-/// Total demand [veh/h] at time t (t < 0: warm-up).
-pub fn total_rate(d: &DemandSpec, t: f64) -> f64 {
-    if t < 0.0 {
-        return d.warmup_veh_h.unwrap_or(d.total_veh_h[0]);
-    }
-    let bin = ((t / d.bin_s) as usize).min(d.total_veh_h.len() - 1);
-    d.total_veh_h[bin]
-}
-
 /// The piecewise-constant intervals of the demand clipped to [t0, t1): (start, end, rate
 /// [veh/h]). Borders come from the bin index (k * bin_s), never from a time recomputed by
 /// division, so that rounding cannot stall the arrival loop at a border.
