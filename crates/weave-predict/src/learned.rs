@@ -2,6 +2,7 @@
 //!
 //! Every call observes the world (the tracks keep the last T_in steps of every vehicle), builds
 //! the samples of all scenes with HVs exactly as a dataset does, runs one batched forward pass
+//! (on the [`crate::inference`] path, the same weights as the burn model)
 //! and turns the relative predictions into absolute positions. The heading of a predicted step
 //! is the direction of its displacement where that is at least 0.5 m, else the current heading.
 //! A request the model was not trained for (a horizon or step length other than T_out and the
@@ -13,8 +14,8 @@ use burn::prelude::*;
 use weave_control::{ConstantVelocity, Scene, Trajectory, TrajectoryPredictor, WorldView};
 
 use crate::error::PredictError;
-use crate::eval::predict_relative;
 use crate::features::{Sample, K, T_OUT};
+use crate::inference::InferenceModel;
 use crate::model::TrajectoryModel;
 use crate::scene::scene_sample;
 use crate::store::{load_model, model_from_card, ModelCard, CARD};
@@ -25,8 +26,7 @@ pub const MODEL_DT: f64 = 0.2;
 
 pub struct LearnedPredictor {
     name: String,
-    model: TrajectoryModel,
-    device: Device,
+    model: InferenceModel,
     tracks: Tracks,
 }
 
@@ -36,8 +36,12 @@ const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../../models/evolve/model.bpk"
 const SHIPPED_CARD: &str = include_str!("../../../models/evolve/card.json");
 
 impl LearnedPredictor {
+    /// The predictor of a burn model; predictions run on the model's [`InferenceModel`].
     pub fn new(name: &str, model: TrajectoryModel) -> Self {
-        Self { name: name.into(), model, device: Device::flex(), tracks: Tracks::rolling() }
+        // Every `TrajectoryModel` is built by `TrajectoryModel::new` (a record sets weights, not
+        // layer shapes), so the inference path always accepts it.
+        let model = InferenceModel::new(&model).expect("a TrajectoryModel has the inference path's architecture");
+        Self { name: name.into(), model, tracks: Tracks::rolling() }
     }
 
     /// The model of a model folder (card + weights).
@@ -96,7 +100,7 @@ impl TrajectoryPredictor for LearnedPredictor {
         }
         let records: Vec<Vec<f32>> = with_hvs.iter().map(|&i| scene_sample(view, &self.tracks, &scenes[i])).collect();
         let samples: Vec<Sample<'_>> = records.iter().map(|r| Sample(r)).collect();
-        let rel = predict_relative(&self.model, &samples, &self.device);
+        let rel = self.model.predict_relative(&samples);
         for (bi, &i) in with_hvs.iter().enumerate() {
             for (k, &slot) in scenes[i].hvs.iter().enumerate() {
                 let v = &view.vehicles[slot];

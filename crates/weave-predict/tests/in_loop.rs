@@ -128,6 +128,19 @@ fn the_shipped_model_is_accurate_on_a_small_held_out_set() {
     )
     .unwrap();
     let ours = model_errors(&model, &ds, 256).overall();
+    // The closed loop's inference path gives the burn model's predictions to within the
+    // rounding of f32 sums taken in another order: 1e-5 m plus 1e-6 of the displacement (8 ulp
+    // of f32 at 80 m, where one ulp is 7.6e-6 m; docs/predictor.md).
+    let samples: Vec<weave_predict::features::Sample<'_>> = (0..ds.len().min(300)).map(|i| ds.sample(i)).collect();
+    let burn = weave_predict::eval::predict_relative(&model, &samples, &weave_predict::Device::flex());
+    let fast = weave_predict::inference::InferenceModel::new(&model).unwrap().predict_relative(&samples);
+    let (mut worst, mut worst_excess) = (0.0f32, f32::NEG_INFINITY);
+    for (a, b) in burn.iter().zip(&fast) {
+        worst = worst.max((a - b).abs());
+        worst_excess = worst_excess.max((a - b).abs() - (1e-5 + 1e-6 * a.abs()));
+    }
+    eprintln!("held-out: inference path vs burn {worst:.2e} m over {} samples", samples.len());
+    assert!(worst_excess <= 0.0, "inference path vs burn: {worst} m, beyond the bound by {worst_excess} m");
     let cv = cv_errors(&ds).overall();
     eprintln!(
         "held-out: {} samples, model {ours:.4} m, constant velocity {cv:.4} m, card {:.4} m",

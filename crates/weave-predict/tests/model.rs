@@ -5,6 +5,7 @@ use burn::prelude::*;
 use weave_predict::dataset::{generate, Dataset, DatasetConfig};
 use weave_predict::eval::{cv_errors, model_errors, predict_relative};
 use weave_predict::features::{Sample, K, NODE_LEN, SAMPLE_LEN, T_IN, T_OUT};
+use weave_predict::inference::InferenceModel;
 use weave_predict::model::{Batch, ModelConfig, ModelKind, TrajectoryModel};
 use weave_predict::store::{model_bytes, model_from_bytes};
 use weave_predict::train::{train, TrainConfig};
@@ -113,6 +114,48 @@ fn shapes_masks_and_node_order() {
         }
         assert!(worst < 1e-4, "{}: node order matters by {worst}", kind.name());
         let _ = SAMPLE_LEN;
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// Largest difference between two predictions of the same samples [m].
+fn worst_difference(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+}
+
+#[test]
+fn the_inference_path_agrees_with_burn() {
+    let (dir, tr, _, _) = data("inference", small());
+    let device = Device::flex();
+    // Scenes of every size 1..K, several of each where the data have them.
+    let samples: Vec<Sample<'_>> = (0..tr.len()).map(|i| tr.sample(i)).take(96).collect();
+    let sizes: std::collections::BTreeSet<usize> = samples.iter().map(|s| s.nodes()).collect();
+    assert!(sizes.len() >= 3, "scene sizes {sizes:?}");
+    for kind in ModelKind::ALL {
+        let m = perturbed(kind);
+        let burn = predict_relative(&m, &samples, &device);
+        let fast = InferenceModel::new(&m).unwrap().predict_relative(&samples);
+        let worst = worst_difference(&burn, &fast);
+        // The head moved: the predictions are not constant velocity, so the test compares models.
+        let cv_gap = samples
+            .iter()
+            .enumerate()
+            .flat_map(|(bi, s)| (0..s.nodes()).map(move |k| (bi, k, s)))
+            .map(|(bi, k, s)| {
+                let (last, cv) = (s.last(k), s.cv(k, T_OUT - 1));
+                let o = ((bi * K + k) * T_OUT + T_OUT - 1) * 2;
+                (last[0] + burn[o] - cv[0]).abs()
+            })
+            .fold(0.0f32, f32::max);
+        eprintln!("{}: inference path vs burn {worst:.2e} m, burn vs constant velocity {cv_gap:.3} m", kind.name());
+        assert!(cv_gap > 0.01, "{}: the perturbed model predicts constant velocity", kind.name());
+        // f32 rounding of sums in another order: 1e-5 m plus 1e-6 of the displacement.
+        let excess = burn.iter().zip(&fast).map(|(a, b)| (a - b).abs() - (1e-5 + 1e-6 * a.abs())).fold(f32::MIN, f32::max);
+        assert!(excess <= 0.0, "{}: the inference path differs from burn by {worst} m", kind.name());
+        // One scene at a time gives the same as the batch.
+        let one: Vec<f32> = samples.iter().flat_map(|s| InferenceModel::new(&m).unwrap().predict_relative(&[*s])).collect();
+        assert!(worst_difference(&one, &fast) <= 1e-6, "{}: batching changes the prediction", kind.name());
     }
     std::fs::remove_dir_all(dir).ok();
 }

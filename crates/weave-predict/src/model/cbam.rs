@@ -12,10 +12,10 @@ use burn::tensor::activation::{relu, sigmoid};
 
 #[derive(Module, Debug)]
 pub struct Cbam {
-    conv: Conv1d,
-    mlp1: Linear,
-    mlp2: Linear,
-    spatial: Conv1d,
+    pub(crate) conv: Conv1d,
+    pub(crate) mlp1: Linear,
+    pub(crate) mlp2: Linear,
+    pub(crate) spatial: Conv1d,
 }
 
 pub fn conv3(c_in: usize, c_out: usize, device: &Device) -> Conv1d {

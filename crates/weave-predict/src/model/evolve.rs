@@ -32,10 +32,10 @@ use burn::tensor::activation::{relu, sigmoid, softmax, tanh};
 /// small matrix products per step without changing the cell.
 #[derive(Module, Debug)]
 pub struct MatrixGru {
-    gates_x: Linear,
-    gates_w: Linear,
-    cand_x: Linear,
-    cand_w: Linear,
+    pub(crate) gates_x: Linear,
+    pub(crate) gates_w: Linear,
+    pub(crate) cand_x: Linear,
+    pub(crate) cand_w: Linear,
     f: usize,
 }
 
@@ -71,10 +71,10 @@ impl MatrixGru {
 /// The EvolveGCN-H layer.
 #[derive(Module, Debug)]
 pub struct EvolveGcn {
-    w0: Param<Tensor<2>>,
-    score: Linear,
-    summary: Linear,
-    gru: MatrixGru,
+    pub(crate) w0: Param<Tensor<2>>,
+    pub(crate) score: Linear,
+    pub(crate) summary: Linear,
+    pub(crate) gru: MatrixGru,
     f: usize,
     h: usize,
 }
@@ -127,7 +127,7 @@ impl EvolveGcn {
 /// The static GCN of GCN-Pishgu: one weight matrix for all steps.
 #[derive(Module, Debug)]
 pub struct StaticGcn {
-    w: Linear,
+    pub(crate) w: Linear,
 }
 
 impl StaticGcn {

@@ -11,9 +11,9 @@ use burn::tensor::activation::relu;
 
 #[derive(Module, Debug)]
 pub struct Gin {
-    eps: Param<Tensor<1>>,
-    l1: Linear,
-    l2: Linear,
+    pub(crate) eps: Param<Tensor<1>>,
+    pub(crate) l1: Linear,
+    pub(crate) l2: Linear,
 }
 
 impl Gin {

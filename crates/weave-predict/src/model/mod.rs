@@ -111,14 +111,14 @@ impl ModelConfig {
 /// A trajectory model.
 #[derive(Module, Debug)]
 pub struct TrajectoryModel {
-    evolve: Option<EvolveGcn>,
-    gcn: Option<StaticGcn>,
-    gin: Gin,
-    input: Conv1d,
-    blocks: Vec<Cbam>,
-    head_conv: Conv1d,
-    head: Linear,
-    hidden: usize,
+    pub(crate) evolve: Option<EvolveGcn>,
+    pub(crate) gcn: Option<StaticGcn>,
+    pub(crate) gin: Gin,
+    pub(crate) input: Conv1d,
+    pub(crate) blocks: Vec<Cbam>,
+    pub(crate) head_conv: Conv1d,
+    pub(crate) head: Linear,
+    pub(crate) hidden: usize,
 }
 
 impl TrajectoryModel {
