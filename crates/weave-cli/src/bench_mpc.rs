@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use weave_control::MpcController;
 use weave_mpc::formulation::build;
-use weave_mpc::record::{read_set, write_set};
+use weave_mpc::record::{read_streams, write_streams};
 use weave_mpc::{ClarabelSolver, QpSolver, SolverKind, StructuredSolver};
 use weave_sim::Simulation;
 
@@ -53,6 +53,9 @@ pub struct BenchMpcArgs {
     /// 1 keeps every bound).
     #[arg(long, default_value_t = 0.3)]
     pub structured_bound_fraction: f64,
+    /// Do not carry the active bounds from one solve of a stream to the next (for comparison).
+    #[arg(long)]
+    pub structured_no_carry: bool,
 }
 
 fn q(v: &mut [f64], p: f64) -> f64 {
@@ -69,27 +72,36 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
         None => record(&a)?,
     };
     let (header, problems) =
-        read_set(&mut std::fs::File::open(&path).with_context(|| format!("opening {}", path.display()))?)
+        read_streams(&mut std::fs::File::open(&path).with_context(|| format!("opening {}", path.display()))?)
             .with_context(|| format!("reading {}", path.display()))?;
     println!("QP set {} ({header}): {} problems", path.display(), problems.len());
     let which = a.qp_solver.as_str();
     if !matches!(which, "structured" | "clarabel" | "both") {
         anyhow::bail!("--qp-solver must be structured, clarabel or both, got {which}");
     }
-    // One thread, both solvers on the same problem one after the other, each keeping its object
-    // between problems (in-place updates, as in the loop).
-    let (mut cl, mut st, mut tight) =
-        (ClarabelSolver::default(), StructuredSolver::default(), ClarabelSolver::with_tolerance(1e-10));
-    st.settings.eps = a.structured_eps;
-    st.settings.prune_margin = a.structured_prune_margin;
-    st.settings.bound_prune_fraction = a.structured_bound_fraction;
-    st.settings.validate().map_err(anyhow::Error::msg)?;
+    // One thread, both solvers on the same problem one after the other. The structured solver
+    // keeps one object per stream (CAV and lane option), as the loop does, so that what it
+    // carries from one solve to the next (the active bounds) is what it carries in the loop;
+    // Clarabel keeps one object (its in-place updates only need the same pattern).
+    let (mut cl, mut tight) = (ClarabelSolver::default(), ClarabelSolver::with_tolerance(1e-10));
+    let mut st_settings = StructuredSolver::default().settings;
+    st_settings.eps = a.structured_eps;
+    st_settings.prune_margin = a.structured_prune_margin;
+    st_settings.bound_prune_fraction = a.structured_bound_fraction;
+    st_settings.carry_active_bounds = !a.structured_no_carry;
+    st_settings.validate().map_err(anyhow::Error::msg)?;
+    let mut streams: std::collections::BTreeMap<u64, StructuredSolver> = std::collections::BTreeMap::new();
     let mut iters: Vec<f64> = Vec::new();
     let (mut tc, mut ts) = (Vec::new(), Vec::new());
     let mut worst_u_cl = 0.0f64;
     let (mut worst_obj, mut worst_u, mut worst_u_tight, mut verdicts, mut solved) =
         (0.0f64, 0.0f64, 0.0f64, 0usize, 0usize);
-    for p in &problems {
+    for (stream, p) in &problems {
+        let st = streams.entry(*stream).or_insert_with(|| {
+            let mut s = StructuredSolver::default();
+            s.settings = st_settings;
+            s
+        });
         let (qp, lay) = build(p);
         let mut ra = None;
         if which != "structured" {
@@ -142,7 +154,7 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
             a.structured_eps,
             q(&mut iters.clone(), 0.5),
             q(&mut iters, 0.99),
-            st.resolves
+            streams.values().map(|s| s.resolves).sum::<u64>()
         );
     }
     if which == "both" {
@@ -212,7 +224,7 @@ fn record(a: &BenchMpcArgs) -> Result<PathBuf> {
         a.scenario.as_ref().map(|s| format!(" --scenario {}", s.display())).unwrap_or_default()
     );
     let mut bytes = Vec::new();
-    write_set(&mut bytes, &header, mpc.recorded())?;
+    write_streams(&mut bytes, &header, mpc.recorded(), mpc.recorded_streams())?;
     weave_sim::output::write_atomic(&a.out, &bytes)?;
     Ok(a.out.clone())
 }

@@ -1,6 +1,8 @@
 //! The paper's plain formulation must stay as it was before the exit extensions: a 10 s closed
 //! loop of the `paper` variant gives the digest pinned here (measured on the code before the
-//! `weave` variant existed).
+//! `weave` variant existed). The structured solver runs without its carry from one step to the
+//! next (`carry_active_bounds`, added later), which leaves the optimum as it was but not the last
+//! bits of the iterates; the carry's own test (weave-mpc `structured.rs`) compares its optima.
 
 use weave_control::{ConstantVelocity, MpcController, MpcSettings};
 use weave_sim::{ScenarioSpec, Simulation};
@@ -22,7 +24,9 @@ fn paper_variant_plans_are_unchanged() {
     s.duration_s = 10.0;
     s.fleet.penetration = 0.5;
     let mut sim = Simulation::new(s, 5).expect("valid scenario");
-    let mut mpc = MpcController::new(MpcSettings::paper(), Box::new(ConstantVelocity));
+    let mut settings = MpcSettings::paper();
+    settings.structured.carry_active_bounds = false;
+    let mut mpc = MpcController::new(settings, Box::new(ConstantVelocity));
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     let mut steps = 0;
     while !sim.finished() {

@@ -5,9 +5,9 @@
 //!
 //! | bytes | content |
 //! |---|---|
-//! | 8 | magic `WEAVEQP2` (`WEAVEQP1` files, written before the target speed existed, are still read) |
+//! | 8 | magic `WEAVEQP3` (`WEAVEQP2` files, without streams, and `WEAVEQP1` files, written before the target speed existed, are still read) |
 //! | 4 + k | u32 length k, then k bytes of UTF-8 header text (generating command, seed) |
-//! | repeated | u32 length L, then L bytes of one problem record |
+//! | repeated | u32 length L, then L bytes: u64 stream (absent before `WEAVEQP3`; [`stream_key`]) and one problem record |
 //!
 //! A problem record: f64 x0[4], lf, lr, y_terminal, y_min, y_max, v_max, u_min[2], u_max[2],
 //! px_hat, y_dest, v_free, v_target (absent in `WEAVEQP1`: there it equals v_free); weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
@@ -19,7 +19,9 @@ use std::io::{self, Read, Write};
 
 use crate::formulation::{LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
 
-const MAGIC: &[u8; 8] = b"WEAVEQP2";
+const MAGIC: &[u8; 8] = b"WEAVEQP3";
+/// The second format, without streams.
+const MAGIC_V2: &[u8; 8] = b"WEAVEQP2";
 /// The first format, without the target speed.
 const MAGIC_V1: &[u8; 8] = b"WEAVEQP1";
 
@@ -223,26 +225,49 @@ fn check_finite(p: &LaneProblem) -> io::Result<()> {
     }
 }
 
-/// Write a QP set with a header text.
+/// Write a QP set with a header text; every problem is its own stream (see [`write_streams`]).
 pub fn write_set(w: &mut impl Write, header: &str, problems: &[LaneProblem]) -> io::Result<()> {
+    let streams: Vec<u64> = (0..problems.len() as u64).collect();
+    write_streams(w, header, problems, &streams)
+}
+
+/// Write a QP set with a header text and the stream of every problem: the problems of one
+/// stream are the consecutive QPs of one solver object in the loop (one CAV and lane option,
+/// [`stream_key`]), so that a replay can keep one solver per stream as the loop does.
+pub fn write_streams(w: &mut impl Write, header: &str, problems: &[LaneProblem], streams: &[u64]) -> io::Result<()> {
+    assert_eq!(problems.len(), streams.len(), "one stream per problem");
     w.write_all(MAGIC)?;
     w.write_all(&(header.len() as u32).to_le_bytes())?;
     w.write_all(header.as_bytes())?;
-    for p in problems {
+    for (p, st) in problems.iter().zip(streams) {
         let b = encode(p);
-        w.write_all(&(b.len() as u32).to_le_bytes())?;
+        w.write_all(&(b.len() as u32 + 8).to_le_bytes())?;
+        w.write_all(&st.to_le_bytes())?;
         w.write_all(&b)?;
     }
     Ok(())
 }
 
+/// The stream of a CAV's QPs for one lane option (0: keep the lane, 1: change).
+pub fn stream_key(vehicle: u32, option: usize) -> u64 {
+    (u64::from(vehicle) << 8) | option.min(255) as u64
+}
+
 /// Read a QP set: (header text, problems).
 pub fn read_set(r: &mut impl Read) -> io::Result<(String, Vec<LaneProblem>)> {
+    let (h, v) = read_streams(r)?;
+    Ok((h, v.into_iter().map(|(_, p)| p).collect()))
+}
+
+/// Read a QP set with the stream of every problem (files written before streams existed,
+/// `WEAVEQP1` and `WEAVEQP2`, read as one stream, 0).
+pub fn read_streams(r: &mut impl Read) -> io::Result<(String, Vec<(u64, LaneProblem)>)> {
     let mut all = Vec::new();
     r.read_to_end(&mut all)?;
     let mut d = Dec(&all);
     let version = match d.take(8)? {
-        m if m == MAGIC => 2,
+        m if m == MAGIC => 3,
+        m if m == MAGIC_V2 => 2,
         m if m == MAGIC_V1 => 1,
         _ => return Err(io::Error::new(io::ErrorKind::InvalidData, "not a weave QP set (bad magic)")),
     };
@@ -253,8 +278,10 @@ pub fn read_set(r: &mut impl Read) -> io::Result<(String, Vec<LaneProblem>)> {
         let offset = all.len() - d.0.len();
         let at = |e: io::Error| invalid(format!("QP record {} at byte offset {offset}: {e}", problems.len()));
         let l = d.u().map_err(at)? as usize;
-        let record = d.take(l).map_err(at)?;
-        problems.push(decode(record, version).map_err(at)?);
+        let mut record = Dec(d.take(l).map_err(at)?);
+        let stream =
+            if version == 3 { u64::from_le_bytes(record.take(8).map_err(at)?.try_into().expect("8 bytes")) } else { 0 };
+        problems.push((stream, decode(record.0, version.min(2)).map_err(at)?));
     }
     Ok((header, problems))
 }

@@ -74,4 +74,12 @@ fn qp_sets_round_trip() {
     assert_eq!(back, ps);
     assert!(read_set(&mut &b"garbage"[..]).is_err());
     assert!(read_set(&mut &buf[..buf.len() - 3]).is_err());
+    // With streams (one solver object per stream in a replay).
+    let streams = [weave_mpc::record::stream_key(7, 0), weave_mpc::record::stream_key(7, 1)];
+    let mut buf = Vec::new();
+    weave_mpc::record::write_streams(&mut buf, "streams", &ps, &streams).unwrap();
+    let (h, back) = weave_mpc::record::read_streams(&mut buf.as_slice()).unwrap();
+    assert_eq!(h, "streams");
+    assert_eq!(back, vec![(streams[0], ps[0].clone()), (streams[1], ps[1].clone())]);
+    assert_ne!(streams[0], streams[1]);
 }

@@ -153,11 +153,18 @@ fn a_reused_solver_answers_like_a_fresh_one() {
     // The solver keeps its buffers and the structure of the last sparsity pattern between
     // solves; neither may change an answer.
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let mut reused = StructuredSolver::default();
+    // Without the carry (what the last answer says about the next pruning) a reused object
+    // must answer byte for byte like a fresh one; the carry is tested below.
+    let no_carry = || {
+        let mut s = StructuredSolver::default();
+        s.settings.carry_active_bounds = false;
+        s
+    };
+    let mut reused = no_carry();
     for i in 0..20 {
         let (qp, _) = build(&random_problem(&mut rng));
         let a = reused.solve(&qp);
-        let b = StructuredSolver::default().solve(&qp);
+        let b = no_carry().solve(&qp);
         assert_eq!((a.status, &a.x, a.iterations), (b.status, &b.x, b.iterations), "problem {i}");
         assert_eq!(a.objective.to_bits(), b.objective.to_bits(), "problem {i}");
     }
@@ -168,6 +175,99 @@ fn a_reused_solver_answers_like_a_fresh_one() {
     qp.a[e].2 = 2.0;
     assert_eq!(reused.solve(&qp).status, QpStatus::Failed);
     assert_eq!(StructuredSolver::default().solve(&qp).status, QpStatus::Failed);
+}
+
+/// The problem of the next step: the vehicle and its neighbours moved on by one step.
+fn next_step(p: &LaneProblem, rng: &mut ChaCha8Rng) -> LaneProblem {
+    let mut n = p.clone();
+    let dt = p.config.dt;
+    n.x0[0] += p.x0[3] * dt;
+    n.x0[3] = (p.x0[3] + rng.random_range(-0.3..0.3)).max(0.0);
+    n.x0[1] += rng.random_range(-0.05..0.05);
+    n.px_hat += p.v_free * dt;
+    n.reference = constant_speed_reference(n.x0, p.config.horizon, dt);
+    for nb in &mut n.neighbours {
+        let last = *nb.traj.last().expect("a horizon");
+        nb.traj.rotate_left(1);
+        *nb.traj.last_mut().expect("a horizon") = [last[0] + nb.speed * dt, last[1], last[2]];
+    }
+    n
+}
+
+#[test]
+fn carrying_the_last_answer_keeps_the_optimum_and_saves_re_solves() {
+    // Sequences of consecutive steps of one CAV, solved by one object with the carry (as in
+    // the loop) and by one without: the same optima, deterministic, and fewer re-solves.
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let with_carry = || {
+        let mut s = StructuredSolver::default();
+        s.settings.carry_active_bounds = true;
+        s
+    };
+    let (mut carry, mut plain) = (with_carry(), StructuredSolver::default());
+    plain.settings.carry_active_bounds = false;
+    let mut compared = 0;
+    let (mut worst, mut worst_plain) = (0.0f64, 0.0f64);
+    let mut tight = ClarabelSolver::with_tolerance(1e-10);
+    let mut runs: Vec<Vec<u64>> = Vec::new();
+    for seq in 0..12 {
+        let mut p = random_problem(&mut rng);
+        let mut again = with_carry();
+        let mut bits = Vec::new();
+        for step in 0..12 {
+            let (qp, lay) = build(&p);
+            let (a, b) = (carry.solve(&qp), plain.solve(&qp));
+            let c = again.solve(&qp);
+            assert_eq!(a.status.is_usable(), b.status.is_usable(), "sequence {seq} step {step}");
+            if a.status.is_usable() {
+                let rel = (a.objective - b.objective).abs() / (1.0 + b.objective.abs());
+                assert!(rel <= 1e-8, "sequence {seq} step {step}: objectives {} vs {}", a.objective, b.objective);
+                assert!(qp.max_violation(&a.x) <= 1e-6, "sequence {seq} step {step}");
+                // The first input against Clarabel at 1e-10, with the carry and without: within
+                // 1e-3, how far Clarabel's own default lands (on these random sequences both
+                // reach 2e-4 at worst; the recorded sets stay under 1e-4, docs).
+                let r = tight.solve(&qp);
+                assert!(r.status.is_usable(), "sequence {seq} step {step}: clarabel {:?}", r.status);
+                let du = |x: &[f64]| (0..2).map(|k| (x[lay.u(0, k)] - r.x[lay.u(0, k)]).abs()).fold(0.0, f64::max);
+                let (da, db) = (du(&a.x), du(&b.x));
+                worst = worst.max(da);
+                worst_plain = worst_plain.max(db);
+                assert!(db <= 1e-3, "sequence {seq} step {step}: first input {db} from clarabel's without the carry");
+                assert!(
+                    da <= 1e-3,
+                    "sequence {seq} step {step}: first input {da} from clarabel's (without the carry {db})"
+                );
+                compared += 1;
+            }
+            bits.extend(c.x.iter().map(|v| v.to_bits()));
+            p = next_step(&p, &mut rng);
+        }
+        runs.push(bits);
+    }
+    eprintln!(
+        "{compared} solved; first input vs clarabel 1e-10: {worst:.2e} with the carry, {worst_plain:.2e} without; re-solves {} / {}",
+        carry.resolves, plain.resolves
+    );
+    assert!(compared >= 100, "{compared} solved");
+    assert!(
+        carry.resolves < plain.resolves,
+        "re-solves: {} with the carry, {} without",
+        carry.resolves,
+        plain.resolves
+    );
+    // Fresh objects fed the same sequences give the same bytes (the carry is part of the state).
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    for (seq, bits) in runs.iter().enumerate() {
+        let mut p = random_problem(&mut rng);
+        let mut again = with_carry();
+        let mut b2 = Vec::new();
+        for _ in 0..12 {
+            let (qp, _) = build(&p);
+            b2.extend(again.solve(&qp).x.iter().map(|v| v.to_bits()));
+            p = next_step(&p, &mut rng);
+        }
+        assert_eq!(&b2, bits, "sequence {seq} is not deterministic");
+    }
 }
 
 #[test]

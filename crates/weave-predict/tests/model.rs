@@ -151,10 +151,12 @@ fn the_inference_path_agrees_with_burn() {
         eprintln!("{}: inference path vs burn {worst:.2e} m, burn vs constant velocity {cv_gap:.3} m", kind.name());
         assert!(cv_gap > 0.01, "{}: the perturbed model predicts constant velocity", kind.name());
         // f32 rounding of sums in another order: 1e-5 m plus 1e-6 of the displacement.
-        let excess = burn.iter().zip(&fast).map(|(a, b)| (a - b).abs() - (1e-5 + 1e-6 * a.abs())).fold(f32::MIN, f32::max);
+        let excess =
+            burn.iter().zip(&fast).map(|(a, b)| (a - b).abs() - (1e-5 + 1e-6 * a.abs())).fold(f32::MIN, f32::max);
         assert!(excess <= 0.0, "{}: the inference path differs from burn by {worst} m", kind.name());
         // One scene at a time gives the same as the batch.
-        let one: Vec<f32> = samples.iter().flat_map(|s| InferenceModel::new(&m).unwrap().predict_relative(&[*s])).collect();
+        let one: Vec<f32> =
+            samples.iter().flat_map(|s| InferenceModel::new(&m).unwrap().predict_relative(&[*s])).collect();
         assert!(worst_difference(&one, &fast) <= 1e-6, "{}: batching changes the prediction", kind.name());
     }
     std::fs::remove_dir_all(dir).ok();

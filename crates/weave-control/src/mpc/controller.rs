@@ -11,6 +11,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use weave_mpc::decision::{decide, Decision, LaneOption, Plan};
 use weave_mpc::formulation::LaneProblem;
+use weave_mpc::solvers::structured::StructuredSettings;
 use weave_mpc::{QpSolver, SolverKind};
 use weave_sim::driver::follow_accel;
 use weave_sim::{Command, Controller, WorldView};
@@ -28,8 +29,8 @@ struct CavMemory {
 }
 
 impl CavMemory {
-    fn new(kind: SolverKind) -> Self {
-        Self { solvers: [kind.make(), kind.make()], plan: None }
+    fn new(kind: SolverKind, settings: &StructuredSettings) -> Self {
+        Self { solvers: [kind.make_with(settings), kind.make_with(settings)], plan: None }
     }
 }
 
@@ -52,6 +53,8 @@ pub struct MpcController {
     stats: MpcStats,
     record_stride: Option<u64>,
     recorded: Vec<LaneProblem>,
+    /// The stream of every recorded problem ([`weave_mpc::record::stream_key`]: CAV and option).
+    recorded_streams: Vec<u64>,
 }
 
 impl Default for MpcController {
@@ -70,6 +73,7 @@ impl MpcController {
             stats: MpcStats::default(),
             record_stride: None,
             recorded: Vec::new(),
+            recorded_streams: Vec::new(),
         }
     }
 
@@ -86,6 +90,11 @@ impl MpcController {
     /// The recorded lane problems.
     pub fn recorded(&self) -> &[LaneProblem] {
         &self.recorded
+    }
+
+    /// The stream of every recorded problem (the solver object that solved it in the loop).
+    pub fn recorded_streams(&self) -> &[u64] {
+        &self.recorded_streams
     }
 
     /// QP solves, failed solves and fallbacks so far.
@@ -171,6 +180,7 @@ impl Controller for MpcController {
         let horizon = self.settings.config.horizon;
         // One batched prediction for the scenes of all CAVs; each CAV uses the predictions made
         // for its own scene (an HV it needs outside its scene is predicted at constant velocity).
+        let t_start = Instant::now();
         let scenes = scenes(view, cavs);
         let t = Instant::now();
         let preds = if self.predictor.supports(horizon, view.dt).is_ok() {
@@ -183,6 +193,7 @@ impl Controller for MpcController {
         let hv: Vec<BTreeMap<usize, Trajectory>> =
             scenes.into_iter().zip(preds).map(|(sc, p)| sc.hvs.into_iter().zip(p).collect()).collect();
 
+        let t_exits = Instant::now();
         let exits = match self.settings.variant {
             MpcVariant::Paper => vec![ExitPlan::default(); cavs.len()],
             MpcVariant::Weave => {
@@ -194,16 +205,23 @@ impl Controller for MpcController {
         for p in &exits {
             self.stats.add_exit(p);
         }
+        let t_options = Instant::now();
         let jobs: Vec<Job> =
             cavs.iter().zip(&hv).zip(&exits).map(|((&s, hv), exit)| self.job(view, s, hv, exit)).collect();
         if let Some(stride) = self.record_stride {
             if view.step.is_multiple_of(stride) {
                 self.recorded.extend(jobs.iter().flat_map(|j| j.options.iter().map(|o| o.problem.clone())));
+                self.recorded_streams.extend(
+                    jobs.iter().flat_map(|j| (0..j.options.len()).map(|k| weave_mpc::record::stream_key(j.id, k))),
+                );
             }
         }
-        let kind = self.settings.solver;
-        let mut mems: Vec<CavMemory> =
-            jobs.iter().map(|j| self.memory.remove(&j.id).unwrap_or_else(|| CavMemory::new(kind))).collect();
+        let (kind, structured) = (self.settings.solver, self.settings.structured);
+        let t_decisions = Instant::now();
+        let mut mems: Vec<CavMemory> = jobs
+            .iter()
+            .map(|j| self.memory.remove(&j.id).unwrap_or_else(|| CavMemory::new(kind, &structured)))
+            .collect();
         let results: Vec<(Decision, f64)> = jobs
             .par_iter()
             .zip(mems.par_iter_mut())
@@ -215,6 +233,7 @@ impl Controller for MpcController {
                 (d, t.elapsed().as_secs_f64() * 1e6)
             })
             .collect();
+        let t_commands = Instant::now();
         for (k, ((job, mut mem), (d, us))) in jobs.into_iter().zip(mems).zip(results).enumerate() {
             self.stats.add_decision(&d, us);
             debug_assert_eq!(cavs[k], job.slot);
@@ -244,6 +263,10 @@ impl Controller for MpcController {
         let present: BTreeSet<u32> = cavs.iter().map(|&s| view.vehicles[s].id).collect();
         self.memory.retain(|id, _| present.contains(id));
         self.claims.retain(|id, _| present.contains(id));
+        let marks = [t_start, t_exits, t_options, t_decisions, t_commands, Instant::now()];
+        for (p, w) in self.stats.phase_s.iter_mut().zip(marks.windows(2)) {
+            *p += (w[1] - w[0]).as_secs_f64();
+        }
     }
 
     fn stats(&self) -> Vec<(String, f64)> {

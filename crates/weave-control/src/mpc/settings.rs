@@ -5,6 +5,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use weave_mpc::formulation::{MpcConfig, MpcWeights};
+use weave_mpc::solvers::structured::StructuredSettings;
 use weave_mpc::SolverKind;
 use weave_sim::WorldView;
 
@@ -129,6 +130,8 @@ pub struct MpcSettings {
     pub politeness: f64,
     /// QP solver backend (structured).
     pub solver: SolverKind,
+    /// Settings of the structured solver (its defaults; `weave_mpc` documents each).
+    pub structured: StructuredSettings,
     /// Formulation variant (weave).
     pub variant: MpcVariant,
     /// Exit behaviour of the `weave` variant.
@@ -143,6 +146,7 @@ impl Default for MpcSettings {
             sensing_range_m: 100.0,
             politeness: 0.2,
             solver: SolverKind::Structured,
+            structured: StructuredSettings::default(),
             variant: MpcVariant::Weave,
             exits: ExitConfig::default(),
         }
@@ -167,6 +171,7 @@ impl MpcSettings {
         }
         check(self.sensing_range_m.is_finite() && self.sensing_range_m > 0.0, "sensing_range_m", "must be positive")?;
         check(self.politeness.is_finite() && self.politeness >= 0.0, "politeness", "must be non-negative")?;
+        self.structured.validate()?;
         self.exits.validate()
     }
 }

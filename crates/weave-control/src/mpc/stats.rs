@@ -18,6 +18,10 @@ pub struct MpcStats {
     pub decision_us: Vec<f64>,
     /// Wall time of the batched prediction per step [us].
     pub predict_us: Vec<f64>,
+    /// Wall time per phase of the control step, summed over the run [s]: scenes and
+    /// prediction, exit planning (claims, gaps), lane options (neighbour selection and QP data),
+    /// decisions (the QPs of all CAVs, in parallel), and the rest (commands, bookkeeping).
+    pub phase_s: [f64; 5],
     /// Largest constraint violation of any returned QP solution.
     pub max_violation: f64,
     /// Failed solves by status.
@@ -32,6 +36,9 @@ pub struct MpcStats {
     /// step or the MPC horizon ([`crate::TrajectoryPredictor::supports`]).
     pub predictor_unsupported_steps: u64,
 }
+
+/// Names of the phases of [`MpcStats::phase_s`] in `timings.json` (`control_<name>_s`).
+pub const PHASES: [&str; 5] = ["predict", "exits", "options", "decisions", "commands"];
 
 /// The q-quantile of `v` (0 when empty).
 pub fn quantile(v: &[f64], q: f64) -> f64 {
@@ -72,6 +79,9 @@ impl MpcStats {
             ("predictor_us_per_step_median".into(), quantile(&self.predict_us, 0.5)),
             ("predictor_us_per_step_p99".into(), quantile(&self.predict_us, 0.99)),
         ]
+        .into_iter()
+        .chain(PHASES.iter().zip(self.phase_s).map(|(name, v)| (format!("control_{name}_s"), v)))
+        .collect()
     }
 
     /// Counter (name, value) pairs for `metrics.json` (deterministic for a seed).

@@ -22,10 +22,19 @@ pub enum SolverKind {
 }
 
 impl SolverKind {
-    /// A fresh solver of this kind.
+    /// A fresh solver of this kind with its default settings.
     pub fn make(self) -> Box<dyn QpSolver> {
+        self.make_with(&structured::StructuredSettings::default())
+    }
+
+    /// A fresh solver of this kind; the structured solver gets `settings`.
+    pub fn make_with(self, settings: &structured::StructuredSettings) -> Box<dyn QpSolver> {
         match self {
-            SolverKind::Structured => Box::new(structured::StructuredSolver::default()),
+            SolverKind::Structured => {
+                let mut s = structured::StructuredSolver::default();
+                s.settings = *settings;
+                Box::new(s)
+            }
             SolverKind::Clarabel => Box::new(clarabel::ClarabelSolver::default()),
         }
     }

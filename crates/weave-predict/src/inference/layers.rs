@@ -169,7 +169,7 @@ pub(crate) fn exp(x: f32) -> f32 {
     // float-to-int conversion, neither of which vectorises on SSE2.
     const ROUND: f32 = 12_582_912.0;
     const ROUND_BITS: u32 = 0x4B40_0000;
-    let x = x.max(-87.0).min(87.0);
+    let x = x.clamp(-87.0, 87.0);
     let k = x * LOG2_E + ROUND;
     let n = k - ROUND;
     let r = (x - n * LN2_HI) - n * LN2_LO;

@@ -64,6 +64,14 @@ pub struct StructuredSettings {
     /// A bound row of a box is left out first, then checked, when the free response sits at
     /// least this fraction of the box's width away from it (0.3).
     pub bound_prune_fraction: f64,
+    /// Carry what the previous answer of this solver object says into the pruning (true): keep
+    /// from the start the bounds that were active at it (or added back for it), and the rows
+    /// that the previous inputs, shifted by one step, come within the pruning distance of. In
+    /// the loop each CAV and lane option has its own object, and what binds at one step mostly
+    /// binds at the next: carrying it saves the re-solve that adding it back would cost.
+    /// Keeping a row never changes the optimum; it changes the iterates, and so the last digits
+    /// of an answer (docs/structured-solver.md).
+    pub carry_active_bounds: bool,
 }
 
 impl Default for StructuredSettings {
@@ -75,6 +83,7 @@ impl Default for StructuredSettings {
             max_iter: 60,
             prune_margin: 1.0,
             bound_prune_fraction: 0.3,
+            carry_active_bounds: true,
         }
     }
 }
@@ -125,7 +134,14 @@ pub struct StructuredSolver {
     full_ready: bool,
     /// The buffer of the problem with the left-out rows removed.
     sub: Parsed,
+    /// Bound families (variable, upper) active at the last answer, or added back for it.
+    carried: Families,
+    /// The inputs of the last answer, by stage (1..=P).
+    last_u: Vec<[f64; 2]>,
 }
+
+/// A flag per bounded variable (inputs 0-1, states 2-5) and direction (lower, upper).
+type Families = [[bool; 2]; 6];
 
 /// x_t = A x_{t-1} + B u_{t-1} + c from x_0 = 0 (the measured state sits in c_1).
 fn forward_into(p: &Parsed, u: &[[f64; 2]], x: &mut Vec<[f64; 4]>) {
@@ -348,6 +364,30 @@ impl StructuredSolver {
             .map(|r| !matches!(full.rows[r], RowKind::Safety { .. }) || free_slack[r] <= self.settings.prune_margin)
             .collect();
         prune_bounds(full, &free_slack, self.settings.bound_prune_fraction, &mut keep);
+        if self.settings.carry_active_bounds {
+            keep_families(full, &self.carried, &mut keep);
+            // The last answer shifted by one step predicts this one better than the free
+            // response: keep the safety rows within the margin along it, and the rows it meets.
+            if self.last_u.len() == full.h + 1 {
+                let mut shifted = self.last_u.clone();
+                shifted.rotate_left(1);
+                shifted[0] = [0.0; 2];
+                shifted[full.h] = shifted[full.h - 1];
+                let xs = forward(full, &shifted);
+                for r in 0..full.rows.len() {
+                    if !keep[r] {
+                        let slack = full.rhs[r] - row_value(full, r, &shifted, &xs, &zero_iota);
+                        let near = match full.rows[r] {
+                            RowKind::Safety { .. } => self.settings.prune_margin,
+                            _ => ACTIVE_TOL * (1.0 + full.rhs[r].abs()),
+                        };
+                        keep[r] = slack <= near;
+                    }
+                }
+            }
+        }
+        self.carried = [[false; 2]; 6];
+        self.last_u.clear();
         let mut iterations = 0;
         loop {
             let mut sub = std::mem::take(&mut self.sub);
@@ -359,7 +399,7 @@ impl StructuredSolver {
             let Some(x) = x else { return Self::fail(qp, status, iterations) };
             let (u, xs, iota) = unpack(full, &x);
             let mut added = false;
-            let mut families = [[false; 2]; 6];
+            let mut families: Families = [[false; 2]; 6];
             for r in 0..full.rows.len() {
                 if !keep[r] && row_value(full, r, &u, &xs, &iota) > full.rhs[r] + 1e-9 * (1.0 + full.rhs[r].abs()) {
                     keep[r] = true;
@@ -371,16 +411,40 @@ impl StructuredSolver {
             }
             // A bound that binds at one step tends to bind at the neighbouring ones: add it back
             // at every step, instead of one re-solve per step.
-            for r in 0..full.rows.len() {
-                if let Some((_, v, up)) = bound_of(&full.rows[r]) {
-                    keep[r] |= families[v][usize::from(up)];
-                }
+            keep_families(full, &families, &mut keep);
+            for (c, f) in self.carried.iter_mut().flatten().zip(families.iter().flatten()) {
+                *c |= f;
             }
             if !added {
+                // Remember the bounds that bind at the answer for the next solve.
+                for r in 0..full.rows.len() {
+                    if let (true, Some((_, v, up))) = (keep[r], bound_of(&full.rows[r])) {
+                        let value = row_value(full, r, &u, &xs, &iota);
+                        if full.rhs[r] - value <= ACTIVE_TOL * (1.0 + full.rhs[r].abs()) {
+                            self.carried[v][usize::from(up)] = true;
+                        }
+                    }
+                }
+                self.last_u = u;
                 let objective = qp.objective(&x);
                 return QpSolution { status, x, objective, iterations };
             }
             self.resolves += 1;
+        }
+    }
+}
+
+/// Slack (relative to 1 + |rhs|) below which a bound row counts as active at an answer.
+const ACTIVE_TOL: f64 = 1e-6;
+
+/// Keep every bound row of the flagged families, at every step.
+fn keep_families(p: &Parsed, families: &Families, keep: &mut [bool]) {
+    if !families.iter().flatten().any(|&f| f) {
+        return;
+    }
+    for (r, row) in p.rows.iter().enumerate() {
+        if let Some((_, v, up)) = bound_of(row) {
+            keep[r] |= families[v][usize::from(up)];
         }
     }
 }
