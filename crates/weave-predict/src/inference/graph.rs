@@ -146,6 +146,22 @@ fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
     }
 }
 
+/// out_j = act(b_j + sum_i Wx[i][j] z_i + sum_i U[i][j] h_i) over lanes of `block` values: the
+/// input and the recurrent projection of a GRU gate (bias from `wx`; `u` has none).
+fn gate_lanes(wx: &Dense, u: &Dense, z: &[f32], h: &[f32], block: usize, out: &mut [f32], act: fn(f32) -> f32) {
+    let (wxm, um) = (wx.weight(), u.weight());
+    for (j, oj) in out.chunks_exact_mut(block).enumerate() {
+        oj.fill(wx.bias().map_or(0.0, |b| b[j]));
+        for (i, zi) in z.chunks_exact(block).enumerate() {
+            axpy(wxm[[i, j]], zi, oj);
+        }
+        for (i, hi) in h.chunks_exact(block).enumerate() {
+            axpy(um[[i, j]], hi, oj);
+        }
+        oj.iter_mut().for_each(|v| *v = act(*v));
+    }
+}
+
 impl FastEvolve {
     fn forward(&self, rows: &SceneRows<'_>) -> Array2<f32> {
         let (f, hg) = self.w0.dim();
@@ -177,8 +193,6 @@ impl FastEvolve {
         // library's packing would cost more than the arithmetic).
         let z = self.summary.forward(summ.view());
         let block = b * hg;
-        let (wx, wc) = (self.gates_x.weight(), self.cand_x.weight());
-        let (uw, uc) = (self.gates_w.weight(), self.cand_w.weight());
         // w: lane i holds W[i][h] of every (scene, column h), starting from W_0.
         let mut w = vec![0.0f32; f * block];
         for (i, lane) in w.chunks_exact_mut(block).enumerate() {
@@ -201,30 +215,12 @@ impl FastEvolve {
                 }
             }
             // r, u = sigmoid(W_x z + U_w w + b)
-            for (j, gj) in g.chunks_exact_mut(block).enumerate() {
-                gj.fill(self.gates_x.bias().map_or(0.0, |b| b[j]));
-                for (i, zi) in zr.chunks_exact(block).enumerate() {
-                    axpy(wx[[i, j]], zi, gj);
-                }
-                for (i, wi) in w.chunks_exact(block).enumerate() {
-                    axpy(uw[[i, j]], wi, gj);
-                }
-                gj.iter_mut().for_each(|v| *v = sigmoid(*v));
-            }
+            gate_lanes(&self.gates_x, &self.gates_w, &zr, &w, block, &mut g, sigmoid);
             // c = tanh(W_c z + U_c (r w) + b_c)
             for ((rw, r), w) in rw.iter_mut().zip(&g[..f * block]).zip(&w) {
                 *rw = r * w;
             }
-            for (j, cj) in c.chunks_exact_mut(block).enumerate() {
-                cj.fill(self.cand_x.bias().map_or(0.0, |b| b[j]));
-                for (i, zi) in zr.chunks_exact(block).enumerate() {
-                    axpy(wc[[i, j]], zi, cj);
-                }
-                for (i, ri) in rw.chunks_exact(block).enumerate() {
-                    axpy(uc[[i, j]], ri, cj);
-                }
-                cj.iter_mut().for_each(|v| *v = tanh(*v));
-            }
+            gate_lanes(&self.cand_x, &self.cand_w, &zr, &rw, block, &mut c, tanh);
             // w <- w + u (c - w)
             for ((w, c), u) in w.iter_mut().zip(&c).zip(&g[f * block..]) {
                 *w += u * (c - *w);
