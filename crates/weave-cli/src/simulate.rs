@@ -14,7 +14,7 @@ pub struct SimulateArgs {
     /// Scenario TOML file (default: the built-in Basel scenario).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Controller of the CAVs (hdm, mpc).
+    /// Controller of the CAVs (hdm, hlc-l, mpc).
     #[arg(long, default_value = "hdm")]
     pub controller: String,
     /// HV trajectory predictor of the MPC: evolve (the shipped model), cv (constant velocity).
@@ -30,6 +30,10 @@ pub struct SimulateArgs {
     /// paper's plain formulation).
     #[arg(long, default_value = "weave")]
     pub mpc_variant: weave_control::MpcVariant,
+    /// TOML file of HLC settings for `--controller hlc-l` (the keys of `weave_control::HlcConfig`;
+    /// omitted keys keep their defaults).
+    #[arg(long)]
+    pub hlc_config: Option<PathBuf>,
     /// CAV penetration rate in [0, 1] (overrides the scenario).
     #[arg(long)]
     pub penetration: Option<f64>,
@@ -69,6 +73,14 @@ pub fn load_scenario(path: Option<&PathBuf>, penetration: Option<f64>, duration:
     Ok(spec)
 }
 
+/// Read HLC settings from a TOML file; unknown keys and bad values are errors naming the field.
+pub fn load_hlc_config(path: &std::path::Path) -> Result<weave_control::HlcConfig> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let cfg: weave_control::HlcConfig = toml::from_str(&text).with_context(|| format!("in {}", path.display()))?;
+    cfg.validate().map_err(anyhow::Error::msg).with_context(|| format!("in {}", path.display()))?;
+    Ok(cfg)
+}
+
 fn progress_bar(total: u64, quiet: bool) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
@@ -97,8 +109,12 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             .supports(mpc_settings.config.horizon, spec.dt_s)
             .map_err(|why| anyhow::anyhow!("{why}: use `--predictor cv` for this scenario"))?;
     }
-    let mut controller =
-        weave_control::build_with_predictor(&a.controller, mpc_settings, predictor).map_err(anyhow::Error::msg)?;
+    let hlc = match &a.hlc_config {
+        Some(p) => load_hlc_config(p)?,
+        None => weave_control::HlcConfig::default(),
+    };
+    let settings = weave_control::ControllerSettings { mpc: mpc_settings, hlc };
+    let mut controller = weave_control::build_from(&a.controller, &settings, predictor).map_err(anyhow::Error::msg)?;
     let mut sim = Simulation::new(spec, a.seed)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };

@@ -6,22 +6,25 @@
 //! | name | controller |
 //! |---|---|
 //! | `hdm` | [`Hdm`]: CAVs drive like human drivers (IDM + MOBIL) |
+//! | `hlc-l` | [`HlcController`]: CAVs follow by IDM and change lanes by harmonious lane changing with fixed parameters |
 //! | `mpc` | [`MpcController`]: every CAV runs the lower-level MPC with the conventional weights, in the paper's formulation or ours ([`MpcVariant`]) |
 //!
 //! It also holds the [`TrajectoryPredictor`] interface of the MPC with its burn-free
 //! constant-velocity implementation.
 
 pub mod hdm;
+pub mod hlc;
 pub mod mpc;
 pub mod predictor;
 
 pub use hdm::Hdm;
+pub use hlc::{HlcConfig, HlcController, HlcParams};
 pub use mpc::{ExitConfig, MpcController, MpcSettings, MpcVariant};
 pub use predictor::{cav_slots, scenes, surrounding_hvs, ConstantVelocity, Scene, Trajectory, TrajectoryPredictor};
 pub use weave_sim::{Command, Controller, WorldView};
 
 /// Names accepted by [`build`].
-pub const CONTROLLERS: &[&str] = &["hdm", "mpc"];
+pub const CONTROLLERS: &[&str] = &["hdm", "hlc-l", "mpc"];
 
 /// Build the controller called `name` (the MPC with `mpc` and the constant-velocity predictor).
 pub fn build(name: &str, mpc: MpcSettings) -> Result<Box<dyn Controller>, String> {
@@ -35,11 +38,36 @@ pub fn build_with_predictor(
     mpc: MpcSettings,
     predictor: Box<dyn TrajectoryPredictor>,
 ) -> Result<Box<dyn Controller>, String> {
+    build_from(name, &ControllerSettings { mpc, ..Default::default() }, predictor)
+}
+
+/// The settings of every controller [`build_from`] can build, each with its defaults.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControllerSettings {
+    pub mpc: MpcSettings,
+    pub hlc: HlcConfig,
+}
+
+/// Build the controller called `name` with `settings` (checked); the MPC uses `predictor` for
+/// the HVs.
+pub fn build_from(
+    name: &str,
+    settings: &ControllerSettings,
+    predictor: Box<dyn TrajectoryPredictor>,
+) -> Result<Box<dyn Controller>, String> {
     match name {
         "hdm" => Ok(Box::new(Hdm)),
+        "hlc-l" => {
+            settings.hlc.validate()?;
+            Ok(Box::new(HlcController::new(settings.hlc)))
+        }
+        "hlc-g" | "bi-level-l" | "bi-level-g" => Err(format!(
+            "controller `{name}` needs a trained upper-level PPO policy, which is not built yet; known: {}",
+            CONTROLLERS.join(", ")
+        )),
         "mpc" => {
-            mpc.validate()?;
-            Ok(Box::new(MpcController::new(mpc, predictor)))
+            settings.mpc.validate()?;
+            Ok(Box::new(MpcController::new(settings.mpc, predictor)))
         }
         other => Err(format!("unknown controller `{other}`; known: {}", CONTROLLERS.join(", "))),
     }

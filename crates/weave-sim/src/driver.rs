@@ -33,13 +33,18 @@ use crate::vehicle::Vehicle;
 
 /// Urgency u in [0, 1] of vehicle `v` (0 when no change is needed or the zone is passed).
 pub fn urgency(view: &WorldView<'_>, v: &Vehicle) -> f64 {
-    let road = view.road;
+    urgency_over(view.road, v, view.drivers.weaving.urgency_distance_m)
+}
+
+/// Urgency u in [0, 1] of vehicle `v` with urgency distance `per_change` D [m] per lane change
+/// still to make: u = clamp(1 - d / (n D), 0, 1).
+pub fn urgency_over(road: &crate::road::Road, v: &Vehicle, per_change: f64) -> f64 {
     let n = road.lanes_to_go(v.lane, v.destination);
     if n == 0 || v.state.x >= road.weaving_end {
         return 0.0;
     }
     let d = road.weaving_end - v.state.x;
-    (1.0 - d / (f64::from(n) * view.drivers.weaving.urgency_distance_m)).clamp(0.0, 1.0)
+    (1.0 - d / (f64::from(n) * per_change)).clamp(0.0, 1.0)
 }
 
 /// IDM acceleration with the free-road deceleration limited to b (see module docs).
@@ -84,32 +89,42 @@ pub fn lane_change_accels(view: &WorldView<'_>, slot: usize, p: &IdmParams, targ
     a
 }
 
+/// Whether vehicle `me` may start a change to the adjacent lane `target` now: `Some(true)` for
+/// a mandatory change (toward the destination lane), `Some(false)` for a discretionary one
+/// (between two lanes that both lead to the destination), `None` when it may not (the road
+/// forbids it here, it leads away from the destination, or, across the ramp border, the centre of
+/// gravity could not cross before the zone ends).
+pub fn admissible_change(view: &WorldView<'_>, me: &Vehicle, target: u8) -> Option<bool> {
+    let road = view.road;
+    if !road.may_change(me.state.x, me.lane, target) {
+        return None;
+    }
+    let n = road.lanes_to_go(me.lane, me.destination);
+    let n_after = road.lanes_to_go(target, me.destination);
+    let mandatory = n > 0;
+    if (mandatory && n_after >= n) || (!mandatory && n_after > 0) {
+        return None;
+    }
+    if road.auxiliary && me.lane.min(target) == 0 {
+        // The centre of gravity must cross into the new lane before the zone ends.
+        let t_cross = 0.5 * road.lane_width / view.drivers.lateral.max_lateral_speed + 1.0;
+        if me.state.x + me.state.speed * t_cross >= road.weaving_end {
+            return None;
+        }
+    }
+    Some(mandatory)
+}
+
 /// The lane change (if any) the human driver of `slot` starts now.
 fn choose_lane_change(view: &WorldView<'_>, slot: usize, p: &IdmParams, u: f64) -> Option<u8> {
     let me = &view.vehicles[slot];
-    let road = view.road;
     let w = &view.drivers.weaving;
     if !view.decides_lane_now(slot) || view.time - me.last_change_end < w.cooldown_s {
         return None;
     }
-    let n = road.lanes_to_go(me.lane, me.destination);
     let mut best: Option<(f64, u8)> = None;
     for target in [me.lane.wrapping_sub(1), me.lane + 1] {
-        if !road.may_change(me.state.x, me.lane, target) {
-            continue;
-        }
-        let n_after = road.lanes_to_go(target, me.destination);
-        let mandatory = n > 0;
-        if (mandatory && n_after >= n) || (!mandatory && n_after > 0) {
-            continue;
-        }
-        if road.auxiliary && me.lane.min(target) == 0 {
-            // The centre of gravity must cross into the new lane before the zone ends.
-            let t_cross = 0.5 * road.lane_width / view.drivers.lateral.max_lateral_speed + 1.0;
-            if me.state.x + me.state.speed * t_cross >= road.weaving_end {
-                continue;
-            }
-        }
+        let Some(mandatory) = admissible_change(view, me, target) else { continue };
         let a = lane_change_accels(view, slot, p, target);
         let mut m = me.driver.mobil;
         let (bias, polite) =
@@ -184,37 +199,49 @@ fn toward_destination(view: &WorldView<'_>, me: &Vehicle) -> Option<u8> {
     }
 }
 
+/// The lane change under way of vehicle `me`, if it goes on: a change across the ramp border
+/// that has not crossed by the end of the zone is undone.
+pub fn continuing_change(view: &WorldView<'_>, me: &Vehicle) -> Option<u8> {
+    let t = me.target_lane?;
+    let road = view.road;
+    if road.auxiliary && t.min(me.lane) == 0 && t != me.lane && me.state.x >= road.weaving_end {
+        None
+    } else {
+        Some(t)
+    }
+}
+
 /// The human driver's command for vehicle `slot`.
 pub fn human_command(view: &WorldView<'_>, slot: usize) -> Command {
     let me = &view.vehicles[slot];
-    let road = view.road;
     let u = urgency(view, me);
     let p =
         me.driver.idm.with_desired_speed(me.driver.idm.desired_speed * (1.0 - view.drivers.weaving.slowdown * u * u));
+    let target =
+        if me.target_lane.is_some() { continuing_change(view, me) } else { choose_lane_change(view, slot, &p, u) };
+    drive(view, slot, &p, u, target, me.driver.yields)
+}
 
-    let mut target = me.target_lane;
-    if let Some(t) = target {
-        // A change across the ramp border that has not crossed by the end of the zone is undone.
-        if road.auxiliary && t.min(me.lane) == 0 && t != me.lane && me.state.x >= road.weaving_end {
-            target = None;
-        }
-    } else {
-        target = choose_lane_change(view, slot, &p, u);
-    }
-
+/// The command of vehicle `slot` that drives by IDM with parameters `p` (desired speed already
+/// lowered for urgency `u`) toward the lane change `target` (None: keep the lane): it seeks a gap
+/// and signals when it has urgency but no change under way, opens gaps for requesters ahead when
+/// `yields`, follows the leaders of every lane it occupies and steers by the lateral controller.
+pub fn drive(view: &WorldView<'_>, slot: usize, p: &IdmParams, u: f64, target: Option<u8>, yields: bool) -> Command {
+    let me = &view.vehicles[slot];
+    let road = view.road;
     let (lo, hi) = LaneIndex::occupied_lanes(road, me);
     let mut accel = f64::INFINITY;
     let mut request = None;
     if target.is_none() && u > 0.0 {
-        accel = gap_seeking_accel(view, slot, &p, u);
+        accel = gap_seeking_accel(view, slot, p, u);
         request = toward_destination(view, me).filter(|&t| road.may_change(me.state.x, me.lane, t));
     }
-    if me.driver.yields {
-        accel = accel.min(yield_accel(view, slot, &p));
+    if yields {
+        accel = accel.min(yield_accel(view, slot, p));
     }
     let (lo, hi) = (lo.min(target.unwrap_or(lo)), hi.max(target.unwrap_or(hi)));
     for lane in lo..=hi {
-        accel = accel.min(lane_accel(view, slot, &p, lane));
+        accel = accel.min(lane_accel(view, slot, p, lane));
     }
     let fleet = view.fleet;
     let steer = view.steer_to_lane(slot, target.unwrap_or(me.lane));

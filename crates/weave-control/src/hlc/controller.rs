@@ -1,0 +1,95 @@
+//! The HLC controller: every CAV follows by IDM, decides on lane changes every decision period
+//! (all CAVs at the same instants), and the candidates are coordinated before they start.
+
+use weave_sim::driver::{continuing_change, drive, urgency_over};
+use weave_sim::{Command, Controller, WorldView};
+
+use super::config::HlcConfig;
+use super::coordination::grant;
+use super::decision::{choose, Candidate};
+
+/// Harmonious lane changing with fixed parameters and local information (HLC-L).
+#[derive(Clone, Debug)]
+pub struct HlcController {
+    config: HlcConfig,
+    /// Per CAV of the current step: its target lane (None: keep).
+    targets: Vec<Option<u8>>,
+    candidates: Vec<Candidate>,
+    decisions: u64,
+    started: u64,
+    deferred: u64,
+}
+
+impl HlcController {
+    /// An HLC-L controller; `config` must pass [`HlcConfig::validate`].
+    pub fn new(config: HlcConfig) -> Self {
+        Self { config, targets: Vec::new(), candidates: Vec::new(), decisions: 0, started: 0, deferred: 0 }
+    }
+
+    pub fn config(&self) -> &HlcConfig {
+        &self.config
+    }
+
+    /// Whether the CAVs decide at this step: every decision period, all at once.
+    fn decision_step(&self, view: &WorldView<'_>) -> bool {
+        let every = (self.config.decision_period_s / view.dt).round().max(1.0) as u64;
+        view.step.is_multiple_of(every)
+    }
+}
+
+impl Controller for HlcController {
+    fn name(&self) -> &str {
+        "hlc-l"
+    }
+
+    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
+        let cfg = self.config;
+        let params = cfg.params;
+        let limit = view.road.speed_limit;
+        let cav_idm = cfg.idm.params(limit);
+        let deciding = self.decision_step(view);
+        self.targets.clear();
+        self.candidates.clear();
+        for &slot in cavs {
+            let me = &view.vehicles[slot];
+            let u = urgency_over(view.road, me, params.urgency_distance_m);
+            let p = cfg.idm.params(limit * (1.0 - cfg.slowdown * u * u));
+            let target = if me.target_lane.is_some() {
+                continuing_change(view, me)
+            } else {
+                if deciding && view.time - me.last_change_end >= cfg.cooldown_s {
+                    self.decisions += 1;
+                    if let Some(c) = choose(view, slot, &cfg, &params, &p, &cav_idm, u) {
+                        self.candidates.push(c);
+                    }
+                }
+                None
+            };
+            self.targets.push(target);
+        }
+        let granted =
+            if cfg.coordination { grant(&self.candidates, cfg.sensing_range_m) } else { self.candidates.clone() };
+        self.deferred += (self.candidates.len() - granted.len()) as u64;
+        self.started += granted.len() as u64;
+        let mut g = granted.iter().peekable();
+        for (k, (&slot, o)) in cavs.iter().zip(out.iter_mut()).enumerate() {
+            let mut target = self.targets[k];
+            // Candidates are pushed in the order of `cavs`, and `grant` keeps that order.
+            if let Some(c) = g.next_if(|c| c.slot == slot) {
+                target = Some(c.target);
+            }
+            let me = &view.vehicles[slot];
+            let u = urgency_over(view.road, me, params.urgency_distance_m);
+            let p = cfg.idm.params(limit * (1.0 - cfg.slowdown * u * u));
+            *o = drive(view, slot, &p, u, target, cfg.yields);
+        }
+    }
+
+    fn stats(&self) -> Vec<(String, f64)> {
+        vec![
+            ("hlc_decisions".into(), self.decisions as f64),
+            ("hlc_changes_started".into(), self.started as f64),
+            ("hlc_changes_deferred".into(), self.deferred as f64),
+        ]
+    }
+}
