@@ -4,6 +4,7 @@ mod bench_mpc;
 mod calibrate;
 mod predictor;
 mod replay;
+mod reproduce;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -21,6 +22,9 @@ enum Cmd {
     Simulate(simulate::SimulateArgs),
     /// The human-driven baseline over many seeds beside the paper's 0 % row (runs in parallel).
     Calibrate(calibrate::CalibrateArgs),
+    /// Every table and figure of the paper from the experiment files: runs in parallel,
+    /// resumable, report in OUT/README.md.
+    Reproduce(reproduce::ReproduceArgs),
     /// Write the self-contained viewer page (replay.html) of a run folder.
     Replay(replay::ReplayArgs),
     /// Check a scenario file; names the offending field on error.
@@ -84,6 +88,7 @@ fn main() -> anyhow::Result<()> {
         Cmd::Simulate(a) => simulate::simulate(a),
         Cmd::Calibrate(a) => calibrate::calibrate(a),
         Cmd::Replay(a) => replay::replay(a),
+        Cmd::Reproduce(a) => reproduce::run(a),
         Cmd::Validate { file } => {
             let spec = weave_sim::ScenarioSpec::from_file(&file)?;
             println!(

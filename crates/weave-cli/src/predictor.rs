@@ -164,22 +164,6 @@ pub fn eval_cmd(a: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-/// The trajectory predictor of `weave simulate --predictor NAME` (`cv`, or `evolve`: the
-/// shipped model, or the model in `model_dir`).
-pub fn build_predictor(name: &str, model_dir: Option<&Path>) -> Result<Box<dyn weave_control::TrajectoryPredictor>> {
-    match name {
-        "cv" => Ok(Box::new(weave_control::ConstantVelocity)),
-        "evolve" => {
-            let p = match model_dir {
-                Some(d) => weave_predict::learned::LearnedPredictor::from_dir(d)?,
-                None => weave_predict::learned::LearnedPredictor::shipped()?,
-            };
-            Ok(Box::new(p))
-        }
-        other => bail!("unknown predictor `{other}`; known: evolve, cv"),
-    }
-}
-
 #[derive(Args, Debug)]
 pub struct BenchPredictorArgs {
     /// Scenes (CAVs) per batched call.

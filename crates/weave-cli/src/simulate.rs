@@ -57,20 +57,14 @@ pub struct SimulateArgs {
     pub quiet: bool,
 }
 
-/// Load the scenario and apply the command-line overrides.
+/// Load the scenario (a file, or the built-in default) and apply the command-line overrides.
 pub fn load_scenario(path: Option<&PathBuf>, penetration: Option<f64>, duration: Option<f64>) -> Result<ScenarioSpec> {
-    let mut spec = match path {
+    let spec = match path {
         Some(p) => ScenarioSpec::from_file(p)?,
         None => ScenarioSpec::basel(),
     };
-    if let Some(p) = penetration {
-        spec.fleet.penetration = p;
-    }
-    if let Some(d) = duration {
-        spec.duration_s = d;
-    }
-    spec.validate().context("after applying the command-line overrides")?;
-    Ok(spec)
+    let o = weave_experiments::setup::Overrides { penetration, duration_s: duration, ..Default::default() };
+    weave_experiments::setup::apply(spec, &o).context("after applying the command-line overrides")
 }
 
 /// Read HLC settings from a TOML file; unknown keys and bad values are errors naming the field.
@@ -95,26 +89,19 @@ fn progress_bar(total: u64, quiet: bool) -> ProgressBar {
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
     let spec = load_scenario(a.scenario.as_ref(), a.penetration, a.duration)?;
-    // The predictor only matters to the MPC; the HDM needs no model file.
+    // The predictor only matters to the MPC; the other controllers need no model file.
     let predictor: Box<dyn weave_control::TrajectoryPredictor> = if a.controller == "mpc" {
-        crate::predictor::build_predictor(&a.predictor, a.predictor_model.as_deref())?
+        weave_experiments::setup::predictor(&a.predictor, a.predictor_model.as_deref())?
     } else {
         Box::new(weave_control::ConstantVelocity)
     };
-    let mpc_settings = weave_control::MpcSettings { solver: a.qp_solver, variant: a.mpc_variant, ..Default::default() };
-    if a.controller == "mpc" {
-        // A learned predictor knows one step and horizon; refuse a scenario it cannot serve
-        // rather than predict at constant velocity without saying so.
-        predictor
-            .supports(mpc_settings.config.horizon, spec.dt_s)
-            .map_err(|why| anyhow::anyhow!("{why}: use `--predictor cv` for this scenario"))?;
-    }
+    let mpc = weave_control::MpcSettings { solver: a.qp_solver, variant: a.mpc_variant, ..Default::default() };
     let hlc = match &a.hlc_config {
         Some(p) => load_hlc_config(p)?,
         None => weave_control::HlcConfig::default(),
     };
-    let settings = weave_control::ControllerSettings { mpc: mpc_settings, hlc };
-    let mut controller = weave_control::build_from(&a.controller, &settings, predictor).map_err(anyhow::Error::msg)?;
+    let settings = weave_control::ControllerSettings { mpc, hlc };
+    let mut controller = weave_experiments::setup::controller(&a.controller, &settings, predictor, &spec)?;
     let mut sim = Simulation::new(spec, a.seed)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };

@@ -54,12 +54,7 @@ impl LearnedPredictor {
     /// The shipped default model: `models/evolve` of the source tree, compiled into the binary
     /// (56 KB), so that it loads without any file or download; checked against its card's sha256.
     pub fn shipped() -> Result<Self, PredictError> {
-        let (card, model) = model_from_card(
-            SHIPPED_CARD.as_bytes(),
-            SHIPPED_WEIGHTS.to_vec(),
-            Path::new(SHIPPED_MODEL_DIR),
-            &Device::flex(),
-        )?;
+        let (card, model) = shipped_model(&Device::flex())?;
         Ok(Self::new(card.config.kind.name(), model))
     }
 
@@ -120,4 +115,10 @@ impl TrajectoryPredictor for LearnedPredictor {
         }
         out
     }
+}
+
+/// The card and burn model of the shipped default model (for evaluation), checked against the
+/// card's sha256.
+pub fn shipped_model(device: &Device) -> Result<(ModelCard, TrajectoryModel), PredictError> {
+    model_from_card(SHIPPED_CARD.as_bytes(), SHIPPED_WEIGHTS.to_vec(), Path::new(SHIPPED_MODEL_DIR), device)
 }

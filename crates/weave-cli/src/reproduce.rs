@@ -1,0 +1,59 @@
+//! `weave reproduce`: the paper's tables and figures from the experiment files.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use weave_experiments::{reproduce, ReproduceOptions};
+
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Short runs and fewer seeds (each experiment file's `[quick]` table).
+    #[arg(long)]
+    pub quick: bool,
+    /// Only the experiment of this name.
+    #[arg(long)]
+    pub only: Option<String>,
+    /// Runs at once (default: the available cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output folder (default runs/reproduce, or runs/reproduce-quick with --quick).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Folder of the experiment files.
+    #[arg(long, default_value = "experiments")]
+    pub experiments: PathBuf,
+    /// HV predictor of the MPC runs: evolve (the shipped model) or cv.
+    #[arg(long, default_value = "evolve")]
+    pub predictor: String,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+pub fn run(a: ReproduceArgs) -> Result<()> {
+    let out = a.out.unwrap_or_else(|| PathBuf::from(if a.quick { "runs/reproduce-quick" } else { "runs/reproduce" }));
+    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let o = ReproduceOptions {
+        experiments: a.experiments,
+        out,
+        quick: a.quick,
+        only: a.only,
+        jobs,
+        progress: !a.quiet,
+        predictor: a.predictor,
+    };
+    let s = reproduce(&o)?;
+    println!(
+        "{} experiments, {} runs made, {} found finished, {:.0} s wall",
+        s.sections.len(),
+        s.counts.made,
+        s.counts.found,
+        s.wall_s
+    );
+    for sec in &s.sections {
+        println!("  {}: {} files", sec.name, sec.files.len());
+    }
+    println!("report: {}", s.readme.display());
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! The paper's benchmarks (section V-A) and which of them this build can run.
+//!
+//! | benchmark | lower level | coordination |
+//! |---|---|---|
+//! | HDM | IDM + MOBIL for every vehicle | none |
+//! | HLC-L | IDM + harmonious lane changing | local, fixed parameters |
+//! | HLC-G | the same | upper-level PPO per cell |
+//! | MPC | the MPC, conventional weights | none |
+//! | Bi-Level-L | the MPC | PPO on a local window of cells |
+//! | Bi-Level-G | the MPC | PPO on the global state |
+
+use std::fmt;
+
+/// One benchmark of the comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Benchmark {
+    Hdm,
+    HlcL,
+    HlcG,
+    Mpc,
+    BiLevelL,
+    BiLevelG,
+}
+
+impl Benchmark {
+    /// In the paper's order of expected performance (HDM worst).
+    pub const ALL: [Benchmark; 6] =
+        [Benchmark::Hdm, Benchmark::HlcL, Benchmark::HlcG, Benchmark::Mpc, Benchmark::BiLevelL, Benchmark::BiLevelG];
+
+    /// The controller name of `weave simulate --controller`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Benchmark::Hdm => "hdm",
+            Benchmark::HlcL => "hlc-l",
+            Benchmark::HlcG => "hlc-g",
+            Benchmark::Mpc => "mpc",
+            Benchmark::BiLevelL => "bi-level-l",
+            Benchmark::BiLevelG => "bi-level-g",
+        }
+    }
+
+    /// The label of the paper's table.
+    pub fn label(self) -> &'static str {
+        match self {
+            Benchmark::Hdm => "HDM",
+            Benchmark::HlcL => "HLC-L",
+            Benchmark::HlcG => "HLC-G",
+            Benchmark::Mpc => "MPC",
+            Benchmark::BiLevelL => "Bi-Level-L",
+            Benchmark::BiLevelG => "Bi-Level-G",
+        }
+    }
+
+    pub fn parse(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|b| b.name() == name)
+            .ok_or_else(|| format!("unknown benchmark `{name}`; known: {}", Self::ALL.map(|b| b.name()).join(", ")))
+    }
+
+    /// Why this build cannot run the benchmark, if it cannot.
+    pub fn not_built(self) -> Option<&'static str> {
+        match self {
+            Benchmark::Hdm | Benchmark::HlcL | Benchmark::Mpc => None,
+            Benchmark::HlcG | Benchmark::BiLevelL | Benchmark::BiLevelG => {
+                Some("needs the upper-level PPO and a trained policy (not built yet)")
+            }
+        }
+    }
+
+    /// Position in the paper's ordering (HDM < HLC-L < HLC-G < MPC < Bi-Level-L < Bi-Level-G).
+    pub fn rank(self) -> usize {
+        Self::ALL.iter().position(|&b| b == self).expect("in ALL")
+    }
+}
+
+impl fmt::Display for Benchmark {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.label())
+    }
+}

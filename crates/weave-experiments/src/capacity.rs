@@ -1,0 +1,281 @@
+//! Capacity per benchmark and penetration rate, and the sensitivity of one benchmark's capacity
+//! to the cell count and the upper-level period.
+//!
+//! Each run holds one constant total demand q over the whole run. For a benchmark at a
+//! penetration rate, with E(q) the exit flow of the weaving zone averaged over the seeds:
+//!
+//! - capacity C = max_q E(q), the largest outflow reached as the inflow rises;
+//! - discharge D = mean of E(q) over the levels at which a queue persists (at least
+//!   `queue_min` vehicles still wait at the entrances at the end): the sustained outflow of the
+//!   congested section, below C by the capacity drop.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::benchmarks::Benchmark;
+use crate::error::{ExperimentError, Result};
+use crate::plot::{self, Chart, Mark, Series};
+use crate::report::{cell, column, read_csv, text_column, write_csv, Section};
+use crate::runner::RunResult;
+use crate::spec::ExperimentSpec;
+use crate::stats::mean_sd;
+
+/// E(q) and the mean final queue of one benchmark at one penetration rate, per demand level.
+#[derive(Clone, Debug)]
+pub struct Curve {
+    pub benchmark: Benchmark,
+    pub penetration: f64,
+    pub cells_per_lane: Option<u16>,
+    /// (q, exit flow mean, exit flow sd, queued at the end mean, runs).
+    pub levels: Vec<(f64, f64, f64, f64, usize)>,
+}
+
+impl Curve {
+    /// (C, the demand where it is reached).
+    pub fn capacity(&self) -> Option<(f64, f64)> {
+        self.levels.iter().filter(|l| l.1.is_finite()).map(|l| (l.1, l.0)).fold(None, |best, x| match best {
+            Some(b) if b.0 >= x.0 => Some(b),
+            _ => Some(x),
+        })
+    }
+
+    /// D over the levels with a persisting queue, and how many levels that is.
+    pub fn discharge(&self, queue_min: u64) -> (Option<f64>, usize) {
+        let q: Vec<f64> = self.levels.iter().filter(|l| l.3 >= queue_min as f64).map(|l| l.1).collect();
+        (mean_sd(q.iter().copied()).map(|x| x.0), q.len())
+    }
+}
+
+fn curve(results: &[RunResult], b: Benchmark, p: f64, cells: Option<u16>, levels: &[f64]) -> Curve {
+    let levels = levels
+        .iter()
+        .map(|&q| {
+            let rs: Vec<&RunResult> = results
+                .iter()
+                .filter(|r| {
+                    r.spec.benchmark == b
+                        && (r.spec.penetration - p).abs() < 1e-9
+                        && r.spec.overrides.demand_veh_h == Some(q)
+                        && (cells.is_none() || r.spec.overrides.cells_per_lane == cells)
+                })
+                .collect();
+            let (fm, fs) =
+                mean_sd(rs.iter().map(|r| r.num("exit_flow_veh_per_lane_h"))).unwrap_or((f64::NAN, f64::NAN));
+            let qm = mean_sd(rs.iter().map(|r| r.num("queued_end"))).map(|x| x.0).unwrap_or(f64::NAN);
+            (q, fm, fs, qm, rs.len())
+        })
+        .collect();
+    Curve { benchmark: b, penetration: p, cells_per_lane: cells, levels }
+}
+
+pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<Section> {
+    let dir = root.join(&e.name);
+    std::fs::create_dir_all(&dir).map_err(|x| ExperimentError::io(&dir, x))?;
+    let levels = &e.capacity.demand_veh_h;
+    let baseline = Benchmark::parse(&e.grid.baseline).expect("validated");
+    let mut cells: Vec<(Benchmark, f64)> = vec![(baseline, 0.0)];
+    for &p in &e.grid.penetrations {
+        for b in &e.grid.benchmarks {
+            cells.push((Benchmark::parse(b).expect("validated"), p));
+        }
+    }
+    let curves: Vec<Curve> = cells.iter().map(|&(b, p)| curve(results, b, p, None, levels)).collect();
+    let mut curve_rows = Vec::new();
+    for c in &curves {
+        for l in &c.levels {
+            curve_rows.push(vec![
+                c.benchmark.name().into(),
+                format!("{}", c.penetration),
+                format!("{}", l.0),
+                cell(l.1),
+                cell(l.2),
+                cell(l.3),
+                l.4.to_string(),
+            ]);
+        }
+    }
+    let curves_csv = dir.join("capacity_curves.csv");
+    write_csv(
+        &curves_csv,
+        &["benchmark", "penetration", "demand_veh_h", "exit_flow_mean", "exit_flow_sd", "queued_end_mean", "runs"],
+        &curve_rows,
+    )?;
+    let mut rows = Vec::new();
+    let mut md = format!(
+        "Constant total demand levels {:?} veh/h, scenario `{}`, seeds {:?}. Capacity: the largest \
+         exit flow over the levels (mean over seeds); discharge: the mean exit flow over the levels \
+         at which at least {} vehicles still queue at the end.\n\n\
+         | benchmark | penetration | capacity veh/(lane h) | at demand veh/h | discharge veh/(lane h) | levels with a queue |\n|---|---|---|---|---|---|\n",
+        levels, e.grid.scenario, e.grid.seeds, e.capacity.queue_min
+    );
+    for c in &curves {
+        let p = format!("{:.0} %", 100.0 * c.penetration);
+        if c.benchmark.not_built().is_some() {
+            rows.push(vec![
+                c.benchmark.name().into(),
+                format!("{}", c.penetration),
+                "not built".into(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+            ]);
+            let _ = writeln!(md, "| {} | {p} | not built | | | |", c.benchmark);
+            continue;
+        }
+        let cap = c.capacity();
+        let (dis, n) = c.discharge(e.capacity.queue_min);
+        rows.push(vec![
+            c.benchmark.name().into(),
+            format!("{}", c.penetration),
+            "ran".into(),
+            cell(cap.map(|x| x.0).unwrap_or(f64::NAN)),
+            cell(cap.map(|x| x.1).unwrap_or(f64::NAN)),
+            cell(dis.unwrap_or(f64::NAN)),
+            n.to_string(),
+        ]);
+        let _ = writeln!(
+            md,
+            "| {} | {p} | {} | {} | {} | {n} |",
+            c.benchmark,
+            cap.map(|x| format!("{:.0}", x.0)).unwrap_or("-".into()),
+            cap.map(|x| format!("{:.0}", x.1)).unwrap_or("-".into()),
+            dis.map(|x| format!("{x:.0}")).unwrap_or("no queue".into())
+        );
+    }
+    let cap_csv = dir.join("capacity.csv");
+    write_csv(
+        &cap_csv,
+        &["benchmark", "penetration", "status", "capacity", "demand_at_capacity", "discharge", "levels_with_queue"],
+        &rows,
+    )?;
+    plot::draw(&capacity_chart(&cap_csv)?, &dir.join("capacity"))?;
+    plot::draw(&curves_chart(&curves_csv)?, &dir.join("capacity_curves"))?;
+    let mut files = Vec::new();
+    for stem in ["capacity", "capacity_curves"] {
+        for ext in ["csv", "png", "svg"] {
+            files.push(PathBuf::from(&e.name).join(format!("{stem}.{ext}")));
+        }
+    }
+    Ok(Section {
+        name: e.name.clone(),
+        title: e.title.clone(),
+        description: e.description.clone(),
+        markdown: md,
+        files,
+    })
+}
+
+fn capacity_chart(csv: &Path) -> Result<Chart> {
+    let (h, rows) = read_csv(csv)?;
+    let names = text_column(&h, &rows, "benchmark");
+    let p = column(&h, &rows, "penetration");
+    let c = column(&h, &rows, "capacity");
+    let mut series = Vec::new();
+    for b in Benchmark::ALL {
+        let mut pts: Vec<(f64, f64)> = (0..rows.len())
+            .filter(|&i| names[i] == b.name() && c[i].is_finite())
+            .map(|i| (100.0 * p[i], c[i]))
+            .collect();
+        if b == Benchmark::Hdm {
+            pts = pts.first().map(|x| vec![(0.0, x.1), (100.0, x.1)]).unwrap_or_default();
+        }
+        if !pts.is_empty() {
+            let mark = if b == Benchmark::Hdm { Mark::Dashed } else { Mark::LinePoints };
+            series.push(Series { label: b.label().into(), points: pts, mark, colour: b.rank() });
+        }
+    }
+    Ok(Chart {
+        title: "Capacity by CAV penetration rate".into(),
+        x_label: "CAV penetration rate [%]".into(),
+        y_label: "capacity [veh/(lane h)]".into(),
+        series,
+        from_origin: false,
+    })
+}
+
+fn curves_chart(csv: &Path) -> Result<Chart> {
+    let (h, rows) = read_csv(csv)?;
+    let names = text_column(&h, &rows, "benchmark");
+    let p = column(&h, &rows, "penetration");
+    let q = column(&h, &rows, "demand_veh_h");
+    let f = column(&h, &rows, "exit_flow_mean");
+    let mut keys: Vec<(String, f64)> = Vec::new();
+    for i in 0..rows.len() {
+        if f[i].is_finite() && !keys.iter().any(|k| k.0 == names[i] && k.1 == p[i]) {
+            keys.push((names[i].clone(), p[i]));
+        }
+    }
+    let series = keys
+        .iter()
+        .enumerate()
+        .map(|(j, (n, pen))| {
+            let b = Benchmark::parse(n).ok();
+            Series {
+                label: format!("{} {:.0} %", b.map(|b| b.label()).unwrap_or(n), 100.0 * pen),
+                points: (0..rows.len()).filter(|&i| &names[i] == n && p[i] == *pen).map(|i| (q[i], f[i])).collect(),
+                mark: Mark::LinePoints,
+                colour: j,
+            }
+        })
+        .collect();
+    Ok(Chart {
+        title: "Exit flow against constant demand".into(),
+        x_label: "total demand [veh/h]".into(),
+        y_label: "exit flow [veh/(lane h)]".into(),
+        series,
+        from_origin: false,
+    })
+}
+
+/// The sensitivity experiment: capacity of `sensitivity.benchmark` per cell count and per
+/// upper-level period at each penetration rate.
+pub fn write_sensitivity(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<Section> {
+    let dir = root.join(&e.name);
+    std::fs::create_dir_all(&dir).map_err(|x| ExperimentError::io(&dir, x))?;
+    let s = &e.sensitivity;
+    let b = Benchmark::parse(&s.benchmark).expect("validated");
+    let mut rows = Vec::new();
+    let mut md = String::new();
+    if let Some(why) = b.not_built() {
+        let _ = writeln!(md, "{b}: not built ({why}); the table fills in when it lands.\n");
+    }
+    md.push_str("| setting | value | penetration | capacity veh/(lane h) |\n|---|---|---|---|\n");
+    for &p in &e.grid.penetrations {
+        for &c in &s.cells_per_lane {
+            let cap = if b.not_built().is_none() {
+                curve(results, b, p, Some(c), &e.capacity.demand_veh_h).capacity().map(|x| x.0)
+            } else {
+                None
+            };
+            rows.push(vec![
+                "cells_per_lane".into(),
+                c.to_string(),
+                format!("{p}"),
+                cap.map(cell).unwrap_or("not built".into()),
+            ]);
+            let _ = writeln!(
+                md,
+                "| cells per lane | {c} | {:.0} % | {} |",
+                100.0 * p,
+                cap.map(|x| format!("{x:.0}")).unwrap_or("not built".into())
+            );
+        }
+        for &t in &s.upper_period_s {
+            // The upper-level period only exists for the bi-level and HLC-G controllers, none of
+            // which is built yet.
+            rows.push(vec!["upper_period_s".into(), format!("{t}"), format!("{p}"), "not built".into()]);
+            let _ = writeln!(md, "| upper-level period | {t} s | {:.0} % | not built |", 100.0 * p);
+        }
+    }
+    let csv_path = dir.join("sensitivity.csv");
+    write_csv(&csv_path, &["setting", "value", "penetration", "capacity"], &rows)?;
+    let files = vec![PathBuf::from(&e.name).join("sensitivity.csv")];
+    Ok(Section {
+        name: e.name.clone(),
+        title: e.title.clone(),
+        description: e.description.clone(),
+        markdown: md,
+        files,
+    })
+}

@@ -1,0 +1,102 @@
+//! The runs of the experiments: one simulation each, named by everything that sets its result,
+//! so that experiments share runs and a finished run is never made again.
+
+use crate::benchmarks::Benchmark;
+use crate::setup::Overrides;
+use crate::spec::{ExperimentKind, ExperimentSpec};
+
+/// One simulation run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSpec {
+    /// Built-in scenario name or scenario file.
+    pub scenario: String,
+    pub benchmark: Benchmark,
+    pub penetration: f64,
+    pub seed: u64,
+    pub overrides: Overrides,
+}
+
+fn slug(s: &str) -> String {
+    let stem = std::path::Path::new(s).file_stem().and_then(|x| x.to_str()).unwrap_or(s);
+    stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+}
+
+impl RunSpec {
+    /// The run's folder below the runs root: scenario, benchmark, penetration, seed and the
+    /// overrides that differ from the scenario.
+    pub fn key(&self) -> String {
+        let mut k =
+            format!("{}/{}/p{:.2}/s{}", slug(&self.scenario), self.benchmark.name(), self.penetration, self.seed);
+        let o = &self.overrides;
+        if let Some(d) = o.duration_s {
+            k.push_str(&format!("-d{d}"));
+        }
+        if let Some(w) = o.warmup_s {
+            k.push_str(&format!("-w{w}"));
+        }
+        if let Some(q) = o.demand_veh_h {
+            k.push_str(&format!("-q{q}"));
+        }
+        if let Some(c) = o.cells_per_lane {
+            k.push_str(&format!("-c{c}"));
+        }
+        k
+    }
+}
+
+/// The runs experiment `e` needs that this build can make (benchmarks that are not built are
+/// left out; the report says so).
+pub fn runs_of(e: &ExperimentSpec) -> Vec<RunSpec> {
+    let g = &e.grid;
+    let base = Overrides { duration_s: g.duration_s, warmup_s: g.warmup_s, ..Default::default() };
+    let mut out = Vec::new();
+    let mut add = |b: Benchmark, p: f64, o: Overrides| {
+        if b.not_built().is_some() {
+            return;
+        }
+        for &seed in &g.seeds {
+            out.push(RunSpec {
+                scenario: g.scenario.clone(),
+                benchmark: b,
+                penetration: p,
+                seed,
+                overrides: Overrides { penetration: Some(p), ..o },
+            });
+        }
+    };
+    let baseline = Benchmark::parse(&g.baseline).expect("validated");
+    let benchmarks: Vec<Benchmark> = g.benchmarks.iter().map(|b| Benchmark::parse(b).expect("validated")).collect();
+    match e.kind {
+        ExperimentKind::BenchmarkTable | ExperimentKind::Diagrams => {
+            add(baseline, 0.0, base);
+            for &p in &g.penetrations {
+                for &b in &benchmarks {
+                    add(b, p, base);
+                }
+            }
+        }
+        ExperimentKind::Capacity => {
+            for &q in &e.capacity.demand_veh_h {
+                let o = Overrides { demand_veh_h: Some(q), ..base };
+                add(baseline, 0.0, o);
+                for &p in &g.penetrations {
+                    for &b in &benchmarks {
+                        add(b, p, o);
+                    }
+                }
+            }
+        }
+        ExperimentKind::Sensitivity => {
+            let b = Benchmark::parse(&e.sensitivity.benchmark).expect("validated");
+            for &c in &e.sensitivity.cells_per_lane {
+                for &q in &e.capacity.demand_veh_h {
+                    for &p in &g.penetrations {
+                        add(b, p, Overrides { demand_veh_h: Some(q), cells_per_lane: Some(c), ..base });
+                    }
+                }
+            }
+        }
+        ExperimentKind::PredictorAccuracy => {}
+    }
+    out
+}

@@ -1,0 +1,39 @@
+//! # weave-experiments: the paper's experiments from one command
+//!
+//! Experiment files (`experiments/*.toml`, [`spec`]) describe the tables and figures of the
+//! paper's section V; [`grid`] turns each into simulation runs, [`runner`] makes them in
+//! parallel and resumably, and the analysis modules turn the runs' `metrics.json`,
+//! `cumulative.csv` and `aggregates.csv` into CSVs, markdown tables and figures ([`plot`]), which
+//! [`report`] gathers into `README.md`. [`setup`] holds the scenario, predictor and controller
+//! construction that the CLI shares.
+//!
+//! | module | experiment kind | output |
+//! |---|---|---|
+//! | [`benchmark_table`] | `benchmark-table` | speed, exit flow, misses per benchmark and penetration; improvement over HDM; the paper's numbers beside |
+//! | [`diagrams`] | `diagrams` | queuing diagrams (cumulative departures against the virtual departure curve) and fundamental diagrams (flow against density per minute) |
+//! | [`capacity`] | `capacity`, `sensitivity` | the largest exit flow over constant demand levels, and the discharge while a queue persists |
+//! | [`predictor_accuracy`] | `predictor-accuracy` | RMSE per predicted step of the shipped models and constant velocity on a fresh dataset |
+//!
+//! Benchmarks that this build cannot run yet (those that need the upper-level PPO) appear in
+//! every table as "not built" ([`benchmarks::Benchmark::not_built`]).
+
+pub mod benchmark_table;
+pub mod benchmarks;
+pub mod capacity;
+pub mod diagrams;
+pub mod error;
+pub mod grid;
+pub mod paper;
+pub mod plot;
+pub mod predictor_accuracy;
+pub mod report;
+pub mod reproduce;
+pub mod runner;
+pub mod setup;
+pub mod spec;
+pub mod stats;
+
+pub use benchmarks::Benchmark;
+pub use error::{ExperimentError, Result};
+pub use reproduce::{reproduce, ReproduceOptions, ReproduceSummary};
+pub use spec::{ExperimentKind, ExperimentSpec};

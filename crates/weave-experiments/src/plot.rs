@@ -1,0 +1,163 @@
+//! Figures: line and scatter charts drawn with plotters, each written as PNG and SVG from the
+//! same data (the data come from the figure's CSV, written first).
+//!
+//! PNG text is rasterised with the DejaVu Sans font compiled into the crate
+//! (`assets/DejaVuSans.ttf`, Bitstream Vera licence in `assets/DejaVuSans.LICENSE`), so a figure
+//! looks the same on a machine without system fonts.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::error::{ExperimentError, Result};
+
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mark {
+    Line,
+    Dashed,
+    Points,
+    LinePoints,
+}
+
+/// One series of a chart.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub mark: Mark,
+    /// Index into the palette (series of one benchmark share a colour).
+    pub colour: usize,
+}
+
+/// A chart with axes, a title and a legend.
+#[derive(Clone, Debug)]
+pub struct Chart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    /// Both axes start at zero (fundamental diagrams).
+    pub from_origin: bool,
+}
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(0, 0, 0),
+    RGBColor(127, 127, 127),
+];
+
+fn err(path: &Path, e: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::Plot { path: path.to_path_buf(), why: e.to_string() }
+}
+
+/// Draw `chart` to `stem.png` and `stem.svg`; the two paths.
+pub fn draw(chart: &Chart, stem: &Path) -> Result<[PathBuf; 2]> {
+    REGISTER.call_once(|| {
+        // The bytes are a valid TrueType font compiled in; failure would be a build defect.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    let tmp_png = stem.with_extension("partial.png");
+    {
+        let root = BitMapBackend::new(&tmp_png, (900, 600)).into_drawing_area();
+        render(chart, &root).map_err(|e| err(&png, e))?;
+        root.present().map_err(|e| err(&png, e))?;
+    }
+    std::fs::rename(&tmp_png, &png).map_err(|e| ExperimentError::io(&png, e))?;
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, (900, 600)).into_drawing_area();
+        render(chart, &root).map_err(|e| err(&svg, e))?;
+        root.present().map_err(|e| err(&svg, e))?;
+    }
+    weave_sim::output::write_atomic(&svg, text.as_bytes()).map_err(|e| ExperimentError::io(&svg, e))?;
+    Ok([png, svg])
+}
+
+/// Axis range of `values` with a margin; a single value gets a unit range around it.
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-9 {
+        return (lo - 1.0, hi + 1.0);
+    }
+    let m = 0.05 * (hi - lo);
+    (lo - m, hi + m)
+}
+
+fn render<DB: DrawingBackend>(chart: &Chart, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: &dyn std::fmt::Display| x.to_string();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let zero = chart.from_origin.then_some(0.0);
+    let xs = range(chart.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).chain(zero));
+    let ys = range(chart.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).chain(zero));
+    let mut c = ChartBuilder::on(root)
+        .caption(&chart.title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(65)
+        .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
+        .map_err(|x| e(&x))?;
+    c.configure_mesh()
+        .x_desc(chart.x_label.as_str())
+        .y_desc(chart.y_label.as_str())
+        .label_style(("sans-serif", 15))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|x| e(&x))?;
+    for s in &chart.series {
+        let colour = PALETTE[s.colour % PALETTE.len()];
+        let pts = s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite());
+        let legend_style = colour.stroke_width(2);
+        match s.mark {
+            Mark::Line | Mark::LinePoints => {
+                c.draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
+                    .map_err(|x| e(&x))?
+                    .label(s.label.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], legend_style));
+                if s.mark == Mark::LinePoints {
+                    c.draw_series(pts.map(|p| Circle::new(p, 4, colour.filled()))).map_err(|x| e(&x))?;
+                }
+            }
+            Mark::Dashed => {
+                let v: Vec<(f64, f64)> = pts.collect();
+                c.draw_series(DashedLineSeries::new(v, 8, 5, colour.stroke_width(2)))
+                    .map_err(|x| e(&x))?
+                    .label(s.label.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 8, y)], legend_style));
+            }
+            Mark::Points => {
+                c.draw_series(pts.map(|p| Circle::new(p, 3, colour.mix(0.6).filled())))
+                    .map_err(|x| e(&x))?
+                    .label(s.label.as_str())
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 4, colour.filled()));
+            }
+        }
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(|x| e(&x))?;
+    Ok(())
+}

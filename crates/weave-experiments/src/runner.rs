@@ -1,0 +1,157 @@
+//! The resumable parallel runner: every run writes its folder under `ROOT/runs/KEY` (made in a
+//! temporary folder and renamed when complete, so an interrupted run leaves nothing that looks
+//! finished); a run whose `metrics.json` exists is read, not made again.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::Value;
+use weave_control::ControllerSettings;
+use weave_sim::Simulation;
+
+use crate::error::{ExperimentError, Result};
+use crate::grid::RunSpec;
+use crate::setup;
+
+/// A finished run: its folder and its metrics as written.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub spec: RunSpec,
+    pub dir: PathBuf,
+    pub metrics: Value,
+}
+
+impl RunResult {
+    /// Metric `key` of `metrics.json` as a number (NaN when absent or not a number).
+    pub fn num(&self, key: &str) -> f64 {
+        self.metrics.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN)
+    }
+}
+
+/// How many distinct runs were made and how many were found finished.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunCounts {
+    pub made: usize,
+    pub found: usize,
+}
+
+/// Settings of the runner.
+#[derive(Clone, Debug)]
+pub struct Runner {
+    /// Output root; runs go to `root/runs/KEY`.
+    pub root: PathBuf,
+    /// Runs at once (each MPC run also spreads its CAVs over the same threads).
+    pub jobs: usize,
+    pub progress: bool,
+    /// Controller settings of every run.
+    pub settings: ControllerSettings,
+    /// HV predictor of the MPC runs: `evolve` (the shipped model) or `cv`.
+    pub predictor: String,
+}
+
+impl Runner {
+    pub fn run_dir(&self, r: &RunSpec) -> PathBuf {
+        self.root.join("runs").join(r.key())
+    }
+
+    /// Whether every run of `runs` is finished.
+    pub fn all_finished(&self, runs: &[RunSpec]) -> bool {
+        runs.iter().all(|r| self.run_dir(r).join("metrics.json").exists())
+    }
+
+    /// Make every run of `runs` that is not finished, `jobs` at a time; all results in the order
+    /// of `runs` (duplicates by key are made once).
+    pub fn run(&self, runs: &[RunSpec]) -> Result<(Vec<RunResult>, RunCounts)> {
+        let mut todo: Vec<&RunSpec> = Vec::new();
+        for r in runs {
+            if !self.run_dir(r).join("metrics.json").exists() && !todo.iter().any(|t| t.key() == r.key()) {
+                todo.push(r);
+            }
+        }
+        // The slowest first (MPC at high penetration), so that the pool ends evenly.
+        todo.sort_by(|a, b| {
+            let cost = |r: &RunSpec| (r.benchmark.name() == "mpc", (r.penetration * 100.0) as i64);
+            cost(b).cmp(&cost(a))
+        });
+        let pb = if self.progress && !todo.is_empty() {
+            let pb = ProgressBar::new(todo.len() as u64);
+            pb.set_style(
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs {msg}")
+                    .expect("valid template"),
+            );
+            pb
+        } else {
+            ProgressBar::hidden()
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.jobs.max(1))
+            .build()
+            .map_err(|e| ExperimentError::Run { run: "pool".into(), why: e.to_string() })?;
+        let done = AtomicUsize::new(0);
+        let made: Vec<Result<()>> = pool.install(|| {
+            todo.par_iter()
+                .with_max_len(1)
+                .map(|r| {
+                    pb.set_message(r.key());
+                    let out = self.make(r);
+                    pb.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
+                    out
+                })
+                .collect()
+        });
+        pb.finish_and_clear();
+        for m in made {
+            m?;
+        }
+        let mut results = Vec::with_capacity(runs.len());
+        for r in runs {
+            let dir = self.run_dir(r);
+            let path = dir.join("metrics.json");
+            let text = std::fs::read_to_string(&path).map_err(|e| ExperimentError::io(&path, e))?;
+            let metrics =
+                serde_json::from_str(&text).map_err(|e| ExperimentError::Parse { path, why: e.to_string() })?;
+            results.push(RunResult { spec: r.clone(), dir, metrics });
+        }
+        let mut keys: Vec<String> = runs.iter().map(RunSpec::key).collect();
+        keys.sort();
+        keys.dedup();
+        Ok((results, RunCounts { made: todo.len(), found: keys.len() - todo.len() }))
+    }
+
+    /// Make one run into a temporary folder and move it into place.
+    fn make(&self, r: &RunSpec) -> Result<()> {
+        let fail = |why: String| ExperimentError::Run { run: r.key(), why };
+        let spec = setup::apply(setup::scenario(&r.scenario)?, &r.overrides)?;
+        let predictor: Box<dyn weave_control::TrajectoryPredictor> = if r.benchmark.name() == "mpc" {
+            setup::predictor(&self.predictor, None)?
+        } else {
+            Box::new(weave_control::ConstantVelocity)
+        };
+        let mut controller = setup::controller(r.benchmark.name(), &self.settings, predictor, &spec)?;
+        let dir = self.run_dir(r);
+        let tmp = partial_dir(&dir);
+        let _ = std::fs::remove_dir_all(&tmp);
+        let mut sim = Simulation::new(spec, r.seed)?;
+        let start = Instant::now();
+        sim.run(controller.as_mut(), |_| {});
+        let wall = start.elapsed().as_secs_f64();
+        let m = sim.metrics(controller.as_ref(), wall);
+        let t = sim.timings(controller.as_ref(), wall);
+        weave_sim::output::write_run(&tmp, &sim, &m, &t).map_err(|e| ExperimentError::io(&tmp, e))?;
+        let scenario = toml::to_string(sim.spec()).map_err(|e| fail(e.to_string()))?;
+        weave_sim::output::write_atomic(&tmp.join("scenario.toml"), scenario.as_bytes())
+            .map_err(|e| ExperimentError::io(&tmp, e))?;
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;
+        }
+        std::fs::rename(&tmp, &dir).map_err(|e| ExperimentError::io(&dir, e))
+    }
+}
+
+fn partial_dir(dir: &Path) -> PathBuf {
+    let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("run");
+    dir.with_file_name(format!("{name}.partial"))
+}

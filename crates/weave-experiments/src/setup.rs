@@ -1,0 +1,100 @@
+//! The setup the CLI, the experiments and the Python package share: scenarios by name or path
+//! with overrides, the HV predictor by name, and controllers by benchmark name.
+
+use std::path::Path;
+
+use weave_control::{ControllerSettings, TrajectoryPredictor};
+use weave_sim::ScenarioSpec;
+
+use crate::error::{ExperimentError, Result};
+
+/// The built-in peak scenario (10 minutes at the peak demand after a 2-minute warm-up).
+pub const BASEL_PEAK_TOML: &str = include_str!("../../../scenarios/basel_peak.toml");
+
+/// Built-in scenarios by name.
+pub const BUILT_IN_SCENARIOS: &[&str] = &["basel", "basel-peak"];
+
+/// The scenario called `name` (built in: `basel`, `basel-peak`) or read from the file `name`.
+pub fn scenario(name: &str) -> Result<ScenarioSpec> {
+    match name {
+        "basel" => Ok(ScenarioSpec::basel()),
+        "basel-peak" => Ok(ScenarioSpec::from_toml(BASEL_PEAK_TOML)?),
+        path => Ok(ScenarioSpec::from_file(Path::new(path))?),
+    }
+}
+
+/// Overrides applied to a scenario before a run, each checked by the scenario's validation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// CAV penetration rate in [0, 1].
+    pub penetration: Option<f64>,
+    /// Measured duration after the warm-up [s].
+    pub duration_s: Option<f64>,
+    /// Warm-up before the measured period [s].
+    pub warmup_s: Option<f64>,
+    /// A constant total demand over the whole run, warm-up included [veh/h].
+    pub demand_veh_h: Option<f64>,
+    /// Cells per lane of the weaving zone.
+    pub cells_per_lane: Option<u16>,
+}
+
+/// `spec` with `o` applied and validated.
+pub fn apply(mut spec: ScenarioSpec, o: &Overrides) -> Result<ScenarioSpec> {
+    if let Some(p) = o.penetration {
+        spec.fleet.penetration = p;
+    }
+    if let Some(d) = o.duration_s {
+        spec.duration_s = d;
+    }
+    if let Some(w) = o.warmup_s {
+        spec.warmup_s = w;
+    }
+    if let Some(q) = o.demand_veh_h {
+        if let Some(d) = spec.demand.as_mut() {
+            d.total_veh_h = vec![q];
+            d.warmup_veh_h = Some(q);
+        }
+    }
+    if let Some(c) = o.cells_per_lane {
+        spec.road.cells_per_lane = c;
+    }
+    spec.validate()?;
+    Ok(spec)
+}
+
+/// The HV trajectory predictor called `name`: `cv` (constant velocity) or `evolve` (the shipped
+/// model, or the model folder `model_dir`).
+pub fn predictor(name: &str, model_dir: Option<&Path>) -> Result<Box<dyn TrajectoryPredictor>> {
+    match name {
+        "cv" => Ok(Box::new(weave_control::ConstantVelocity)),
+        "evolve" => {
+            let p = match model_dir {
+                Some(d) => weave_predict::learned::LearnedPredictor::from_dir(d)?,
+                None => weave_predict::learned::LearnedPredictor::shipped()?,
+            };
+            Ok(Box::new(p))
+        }
+        other => {
+            Err(ExperimentError::Controller { name: other.into(), why: "unknown predictor; known: evolve, cv".into() })
+        }
+    }
+}
+
+/// The controller of benchmark `name` for a run of `spec`, with `settings`; the MPC gets
+/// `predictor`, which must serve the scenario's step and the MPC horizon.
+pub fn controller(
+    name: &str,
+    settings: &ControllerSettings,
+    predictor: Box<dyn TrajectoryPredictor>,
+    spec: &ScenarioSpec,
+) -> Result<Box<dyn weave_control::Controller>> {
+    let err = |why: String| ExperimentError::Controller { name: name.into(), why };
+    if name == "mpc" {
+        // A learned predictor knows one step and horizon; refuse a scenario it cannot serve
+        // rather than predict at constant velocity without saying so.
+        predictor
+            .supports(settings.mpc.config.horizon, spec.dt_s)
+            .map_err(|why| err(format!("{why}: use the constant-velocity predictor (cv) for this scenario")))?;
+    }
+    weave_control::build_from(name, settings, predictor).map_err(err)
+}

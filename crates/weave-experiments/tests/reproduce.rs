@@ -1,0 +1,199 @@
+//! A tiny reproduction end to end: every table and figure is written and not empty, the tables'
+//! numbers are those of the runs' metrics.json, and a second call makes no run again.
+
+use std::path::{Path, PathBuf};
+
+use weave_experiments::report::{column, read_csv, text_column};
+use weave_experiments::{reproduce, ExperimentSpec, ReproduceOptions};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("weave-experiments-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const GRID: &str = r#"
+[grid]
+scenario = "basel-peak"
+benchmarks = ["hlc-l", "mpc", "bi-level-g"]
+penetrations = [0.5]
+seeds = [101, 102]
+duration_s = 30.0
+warmup_s = 20.0
+"#;
+
+fn write_experiments(dir: &Path) {
+    let files = [
+        ("benchmark.toml", format!("name = \"benchmark\"\ntitle = \"Benchmark table\"\nkind = \"benchmark-table\"\n{GRID}")),
+        ("diagrams.toml", format!("name = \"diagrams\"\ntitle = \"Diagrams\"\nkind = \"diagrams\"\n{GRID}")),
+        (
+            "capacity.toml",
+            format!(
+                "name = \"capacity\"\ntitle = \"Capacity\"\nkind = \"capacity\"\n{GRID}\n[capacity]\ndemand_veh_h = [3000.0, 7000.0]\nqueue_min = 1\n"
+            ),
+        ),
+        (
+            "sensitivity.toml",
+            format!("name = \"sensitivity\"\ntitle = \"Sensitivity\"\nkind = \"sensitivity\"\n{GRID}\n[sensitivity]\ncells_per_lane = [5, 20]\n"),
+        ),
+        (
+            "predictor.toml",
+            "name = \"predictor\"\ntitle = \"Predictor\"\nkind = \"predictor-accuracy\"\n[predictor]\nscenarios = 3\nseed = 900\n".to_string(),
+        ),
+    ];
+    for (name, text) in files {
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+}
+
+fn metrics(root: &Path, key: &str) -> serde_json::Value {
+    let text = std::fs::read_to_string(root.join("runs").join(key).join("metrics.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn mean(xs: &[f64]) -> f64 {
+    xs.iter().sum::<f64>() / xs.len() as f64
+}
+
+#[test]
+fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
+    let root = temp_dir("tiny");
+    let experiments = root.join("experiments");
+    std::fs::create_dir_all(&experiments).unwrap();
+    write_experiments(&experiments);
+    let out = root.join("out");
+    let o = ReproduceOptions {
+        experiments,
+        out: out.clone(),
+        quick: false,
+        only: None,
+        jobs: 2,
+        progress: false,
+        predictor: "cv".into(),
+    };
+    let first = reproduce(&o).expect("the reproduction runs");
+    // HDM at 0 % and HLC-L, MPC at 50 %, two seeds: 6 runs for the table and the diagrams (shared),
+    // 12 for the capacity; Bi-Level-G is not built.
+    assert_eq!(first.counts.made, 18, "{:?}", first.counts);
+    assert_eq!(first.sections.len(), 5);
+    for s in &first.sections {
+        assert!(!s.files.is_empty() || s.name == "sensitivity", "{} wrote nothing", s.name);
+        for f in &s.files {
+            let len = std::fs::metadata(out.join(f)).map(|m| m.len()).unwrap_or(0);
+            assert!(len > 0, "{} is missing or empty", f.display());
+        }
+    }
+    for name in [
+        "benchmark/benchmark_speed.png",
+        "diagrams/queuing_p050.svg",
+        "capacity/capacity.png",
+        "predictor/predictor_rmse_x.png",
+    ] {
+        assert!(first.sections.iter().any(|s| s.files.iter().any(|f| f == Path::new(name))), "{name} not listed");
+    }
+    let readme = std::fs::read_to_string(&first.readme).unwrap();
+    assert!(readme.contains("not built"), "the report does not say what is not built");
+    assert!(readme.contains("ordering"));
+
+    // The table's numbers are the means of the runs' metrics.json.
+    let (h, rows) = read_csv(&out.join("benchmark/benchmark.csv")).unwrap();
+    let (rh, runs) = read_csv(&out.join("benchmark/runs.csv")).unwrap();
+    let keys = text_column(&rh, &runs, "run");
+    let run_bench = text_column(&rh, &runs, "benchmark");
+    let names = text_column(&h, &rows, "benchmark");
+    let status = text_column(&h, &rows, "status");
+    let speed = column(&h, &rows, "speed_kmh_mean");
+    let flow = column(&h, &rows, "exit_flow_mean");
+    let flow_imp = column(&h, &rows, "exit_flow_improvement_pct");
+    let mut hdm_flow = f64::NAN;
+    for (i, b) in names.iter().enumerate() {
+        if status[i] == "not built" {
+            assert_eq!(b, "bi-level-g");
+            assert!(speed[i].is_nan());
+            continue;
+        }
+        let ms: Vec<serde_json::Value> =
+            keys.iter().zip(&run_bench).filter(|(_, rb)| *rb == b).map(|(k, _)| metrics(&out, k)).collect();
+        assert_eq!(ms.len(), 2, "{b}: one run per seed");
+        let get = |k: &str| ms.iter().map(|m| m[k].as_f64().unwrap()).collect::<Vec<_>>();
+        let s = mean(&get("space_mean_speed_kmh"));
+        let f = mean(&get("exit_flow_veh_per_lane_h"));
+        assert!((speed[i] - s).abs() <= 1e-9 * s.abs(), "{b}: {} against {s}", speed[i]);
+        assert!((flow[i] - f).abs() <= 1e-9 * f.abs(), "{b}: {} against {f}", flow[i]);
+        if b == "hdm" {
+            hdm_flow = f;
+        } else {
+            let imp = 100.0 * (f - hdm_flow) / hdm_flow;
+            assert!((flow_imp[i] - imp).abs() < 1e-9, "{b}: improvement {} against {imp}", flow_imp[i]);
+        }
+    }
+
+    // The capacity is the largest mean exit flow over the demand levels.
+    let (ch, crows) = read_csv(&out.join("capacity/capacity.csv")).unwrap();
+    let (rh, runs) = read_csv(&out.join("capacity/runs.csv")).unwrap();
+    let keys = text_column(&rh, &runs, "run");
+    let rb = text_column(&rh, &runs, "benchmark");
+    let rq = column(&rh, &runs, "demand_veh_h");
+    let cb = text_column(&ch, &crows, "benchmark");
+    let cap = column(&ch, &crows, "capacity");
+    for (i, b) in cb.iter().enumerate() {
+        if b == "bi-level-g" {
+            continue;
+        }
+        let best = [3000.0, 7000.0]
+            .iter()
+            .map(|&q| {
+                let fs: Vec<f64> = (0..runs.len())
+                    .filter(|&j| &rb[j] == b && rq[j] == q)
+                    .map(|j| metrics(&out, &keys[j])["exit_flow_veh_per_lane_h"].as_f64().unwrap())
+                    .collect();
+                mean(&fs)
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!((cap[i] - best).abs() <= 1e-9 * best, "{b}: capacity {} against {best}", cap[i]);
+    }
+
+    // A second call makes nothing again and writes the same table.
+    let before = std::fs::read(out.join("benchmark/benchmark.csv")).unwrap();
+    let second = reproduce(&o).unwrap();
+    assert_eq!(second.counts.made, 0);
+    assert_eq!(second.counts.found, 18, "{:?}", second.counts);
+    assert_eq!(std::fs::read(out.join("benchmark/benchmark.csv")).unwrap(), before);
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn experiment_files_name_the_bad_field() {
+    let dir = temp_dir("bad");
+    let cases = [
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"benchmark-table\"\n[grid]\nbenchmarks = [\"mpc\"]\npenetrations = [1.5]\n", "grid.penetrations[0]"),
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"benchmark-table\"\n[grid]\nbenchmarks = [\"mcp\"]\n", "grid.benchmarks[0]"),
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"benchmark-table\"\n[grid]\nbenchmarks = [\"mpc\"]\nseedz = [1]\n", "seedz"),
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"capacity\"\n[grid]\nbenchmarks = [\"mpc\"]\n[capacity]\ndemand_veh_h = [5000.0, 4000.0]\n", "capacity.demand_veh_h[1]"),
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"benchmark-table\"\n[grid]\nbenchmarks = [\"mpc\"]\n[quick]\nseeds = []\n", "quick.seeds"),
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"predictor-accuracy\"\n[predictor]\nseed = 3\n", "predictor.seed"),
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"table\"\n", "kind"),
+    ];
+    for (i, (text, field)) in cases.iter().enumerate() {
+        let p = dir.join(format!("case{i}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let err = ExperimentSpec::from_file(&p).unwrap_err().to_string();
+        assert!(err.contains(field), "case {i}: `{err}` does not name {field}");
+        assert!(err.contains(&format!("case{i}.toml")), "case {i}: `{err}` does not name the file");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_shipped_experiment_files_are_valid() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments");
+    let specs = weave_experiments::spec::load_dir(&dir).expect("valid experiment files");
+    let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["benchmark", "capacity", "diagrams", "predictor", "sensitivity"]);
+    for s in &specs {
+        s.quick().validate().unwrap();
+        // Every reported table uses the test seeds 1-5 (the quick variant a subset).
+        assert!(s.grid.seeds.iter().all(|x| (1..=5).contains(x)), "{}", s.name);
+    }
+}
