@@ -23,13 +23,18 @@ pub struct SimulateArgs {
     /// Model folder for `--predictor evolve` (default: the shipped models/evolve).
     #[arg(long)]
     pub predictor_model: Option<PathBuf>,
-    /// QP solver of the MPC (structured, clarabel).
-    #[arg(long, default_value = "structured")]
-    pub qp_solver: weave_mpc::SolverKind,
+    /// QP solver of the MPC (structured, clarabel; default structured, or the `--mpc-config`
+    /// file's).
+    #[arg(long)]
+    pub qp_solver: Option<weave_mpc::SolverKind>,
     /// MPC formulation: weave (ours: urgency, gap seeking, V2V gap opening) or paper (the
-    /// paper's plain formulation).
-    #[arg(long, default_value = "weave")]
-    pub mpc_variant: weave_control::MpcVariant,
+    /// paper's plain formulation); default weave, or the `--mpc-config` file's.
+    #[arg(long)]
+    pub mpc_variant: Option<weave_control::MpcVariant>,
+    /// TOML file of MPC settings (the keys of `weave_control::MpcSettings`: `variant`, `solver`,
+    /// `[weights]`, `[config]`, `[structured]`, `[exits]`; omitted keys keep their defaults).
+    #[arg(long)]
+    pub mpc_config: Option<PathBuf>,
     /// TOML file of HLC settings for `--controller hlc-l` (the keys of `weave_control::HlcConfig`;
     /// omitted keys keep their defaults).
     #[arg(long)]
@@ -67,11 +72,23 @@ pub fn load_scenario(path: Option<&PathBuf>, penetration: Option<f64>, duration:
     weave_experiments::setup::apply(spec, &o).context("after applying the command-line overrides")
 }
 
+/// Read settings from a TOML file; unknown keys are errors naming the key.
+fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    toml::from_str(&text).with_context(|| format!("in {}", path.display()))
+}
+
 /// Read HLC settings from a TOML file; unknown keys and bad values are errors naming the field.
 pub fn load_hlc_config(path: &std::path::Path) -> Result<weave_control::HlcConfig> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let cfg: weave_control::HlcConfig = toml::from_str(&text).with_context(|| format!("in {}", path.display()))?;
-    cfg.validate().map_err(anyhow::Error::msg).with_context(|| format!("in {}", path.display()))?;
+    let cfg: weave_control::HlcConfig = read_toml(path)?;
+    cfg.validate().with_context(|| format!("in {}", path.display()))?;
+    Ok(cfg)
+}
+
+/// Read MPC settings from a TOML file; unknown keys and bad values are errors naming the field.
+pub fn load_mpc_config(path: &std::path::Path) -> Result<weave_control::MpcSettings> {
+    let cfg: weave_control::MpcSettings = read_toml(path)?;
+    cfg.validate().with_context(|| format!("in {}", path.display()))?;
     Ok(cfg)
 }
 
@@ -95,7 +112,16 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     } else {
         Box::new(weave_control::ConstantVelocity)
     };
-    let mpc = weave_control::MpcSettings { solver: a.qp_solver, variant: a.mpc_variant, ..Default::default() };
+    let mut mpc = match &a.mpc_config {
+        Some(p) => load_mpc_config(p)?,
+        None => weave_control::MpcSettings::default(),
+    };
+    if let Some(s) = a.qp_solver {
+        mpc.solver = s;
+    }
+    if let Some(v) = a.mpc_variant {
+        mpc.variant = v;
+    }
     let hlc = match &a.hlc_config {
         Some(p) => load_hlc_config(p)?,
         None => weave_control::HlcConfig::default(),

@@ -42,7 +42,8 @@ pub fn build_with_predictor(
 }
 
 /// The settings of every controller [`build_from`] can build, each with its defaults.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ControllerSettings {
     pub mpc: MpcSettings,
     pub hlc: HlcConfig,
@@ -58,7 +59,7 @@ pub fn build_from(
     match name {
         "hdm" => Ok(Box::new(Hdm)),
         "hlc-l" => {
-            settings.hlc.validate()?;
+            settings.hlc.validate().map_err(|e| e.to_string())?;
             Ok(Box::new(HlcController::new(settings.hlc)))
         }
         "hlc-g" | "bi-level-l" | "bi-level-g" => Err(format!(
@@ -66,7 +67,7 @@ pub fn build_from(
             CONTROLLERS.join(", ")
         )),
         "mpc" => {
-            settings.mpc.validate()?;
+            settings.mpc.validate().map_err(|e| e.to_string())?;
             Ok(Box::new(MpcController::new(settings.mpc, predictor)))
         }
         other => Err(format!("unknown controller `{other}`; known: {}", CONTROLLERS.join(", "))),

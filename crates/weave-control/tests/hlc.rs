@@ -290,13 +290,13 @@ fn hlc_settings_name_the_bad_field() {
     assert_eq!(cfg.params.harmony_weight, HlcParams::default().harmony_weight);
     let mut bad = HlcConfig::default();
     bad.params.harmony_weight = -1.0;
-    assert!(bad.validate().unwrap_err().contains("hlc.params.harmony_weight"));
+    assert_eq!(bad.validate().unwrap_err().field, "params.harmony_weight");
     bad = HlcConfig::default();
     bad.idm.time_gap_s = f64::NAN;
-    assert!(bad.validate().unwrap_err().contains("hlc.idm.time_gap_s"));
+    assert_eq!(bad.validate().unwrap_err().field, "idm.time_gap_s");
     bad = HlcConfig::default();
     bad.safe_decel_urgent = 1.0;
-    assert!(bad.validate().unwrap_err().contains("hlc.safe_decel_urgent"));
+    assert_eq!(bad.validate().unwrap_err().field, "safe_decel_urgent");
     assert!(weave_control::build("hlc-g", Default::default()).err().unwrap().contains("not built yet"));
     assert!(VehicleKind::Cav != VehicleKind::Hv);
 }

@@ -122,11 +122,29 @@ fn a_cav_asked_to_yield_opens_the_gap_and_the_requester_takes_it() {
 fn settings_name_the_bad_field_and_variants_parse() {
     let mut s = MpcSettings::default();
     s.exits.seek_dv_mps = [3.0, 1.0];
-    assert!(s.validate().unwrap_err().contains("exits.seek_dv_mps"));
+    assert_eq!(s.validate().unwrap_err().field, "exits.seek_dv_mps");
     let mut s = MpcSettings::default();
     s.weights.exit_y = f64::NAN;
-    assert!(s.validate().unwrap_err().contains("weights.exit_y"));
+    assert_eq!(s.validate().unwrap_err().field, "weights.exit_y");
+    let mut s = MpcSettings::default();
+    s.structured.eps = -1.0;
+    assert_eq!(s.validate().unwrap_err().to_string(), "structured.eps: must be positive and finite");
     assert!(MpcSettings::default().validate().is_ok());
+    // TOML: omitted keys keep their defaults, a typo is an error naming the key, and the
+    // settings survive a round trip.
+    let s: MpcSettings =
+        toml::from_str("variant = \"paper\"\n[weights]\nexit_y = 2.0\n[structured]\nmax_iter = 30\n").unwrap();
+    assert_eq!(s.variant, MpcVariant::Paper);
+    assert_eq!(s.weights.exit_y, 2.0);
+    assert_eq!(s.weights.vel, MpcSettings::default().weights.vel);
+    assert_eq!(s.structured.max_iter, 30);
+    assert_eq!(s.config, MpcSettings::default().config);
+    let err = toml::from_str::<MpcSettings>("[weights]\nexit_why = 2.0\n").unwrap_err().to_string();
+    assert!(err.contains("exit_why"), "{err}");
+    let err = toml::from_str::<MpcSettings>("solver = \"osqp\"\n").unwrap_err().to_string();
+    assert!(err.contains("osqp"), "{err}");
+    let back: MpcSettings = toml::from_str(&toml::to_string(&s).unwrap()).unwrap();
+    assert_eq!(back, s);
     assert_eq!("paper".parse::<MpcVariant>().unwrap(), MpcVariant::Paper);
     assert_eq!("weave".parse::<MpcVariant>().unwrap(), MpcVariant::Weave);
     assert!("plain".parse::<MpcVariant>().unwrap_err().contains("paper, weave"));

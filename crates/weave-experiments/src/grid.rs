@@ -1,6 +1,8 @@
 //! The runs of the experiments: one simulation each, named by everything that sets its result,
 //! so that experiments share runs and a finished run is never made again.
 
+use weave_control::ControllerSettings;
+
 use crate::benchmarks::Benchmark;
 use crate::setup::Overrides;
 use crate::spec::{ExperimentKind, ExperimentSpec};
@@ -14,6 +16,8 @@ pub struct RunSpec {
     pub penetration: f64,
     pub seed: u64,
     pub overrides: Overrides,
+    /// Controller settings (the defaults unless the experiment file sets `[mpc]` or `[hlc]`).
+    pub settings: ControllerSettings,
 }
 
 fn slug(s: &str) -> String {
@@ -40,6 +44,12 @@ impl RunSpec {
         if let Some(c) = o.cells_per_lane {
             k.push_str(&format!("-c{c}"));
         }
+        if self.settings != ControllerSettings::default() {
+            // Settings other than the defaults: the first 12 hex digits of the sha256 of their
+            // TOML, so that two experiments with the same settings share runs.
+            let text = toml::to_string(&self.settings).unwrap_or_default();
+            k.push_str(&format!("-x{}", &weave_predict::store::sha256_hex(text.as_bytes())[..12]));
+        }
         k
     }
 }
@@ -61,6 +71,7 @@ pub fn runs_of(e: &ExperimentSpec) -> Vec<RunSpec> {
                 penetration: p,
                 seed,
                 overrides: Overrides { penetration: Some(p), ..o },
+                settings: e.settings(),
             });
         }
     };

@@ -4,8 +4,6 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use weave_control::ControllerSettings;
-
 use crate::error::{ExperimentError, Result};
 use crate::grid::runs_of;
 use crate::report::{cell, write_csv, write_readme, Section};
@@ -108,13 +106,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
     // when their runs are all finished, and are listed as not yet run otherwise.
     let every = selected(&ReproduceOptions { only: None, ..o.clone() })?;
     std::fs::create_dir_all(&o.out).map_err(|e| ExperimentError::io(&o.out, e))?;
-    let runner = Runner {
-        root: o.out.clone(),
-        jobs: o.jobs,
-        progress: o.progress,
-        settings: ControllerSettings::default(),
-        predictor: o.predictor.clone(),
-    };
+    let runner = Runner { root: o.out.clone(), jobs: o.jobs, progress: o.progress, predictor: o.predictor.clone() };
     let all: Vec<_> = chosen.iter().flat_map(runs_of).collect();
     let (_, counts) = runner.run(&all)?;
     let mut sections = Vec::new();

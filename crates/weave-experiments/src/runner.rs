@@ -9,7 +9,6 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::Value;
-use weave_control::ControllerSettings;
 use weave_sim::Simulation;
 
 use crate::error::{ExperimentError, Result};
@@ -46,8 +45,6 @@ pub struct Runner {
     /// Runs at once (each MPC run also spreads its CAVs over the same threads).
     pub jobs: usize,
     pub progress: bool,
-    /// Controller settings of every run.
-    pub settings: ControllerSettings,
     /// HV predictor of the MPC runs: `evolve` (the shipped model) or `cv`.
     pub predictor: String,
 }
@@ -130,7 +127,7 @@ impl Runner {
         } else {
             Box::new(weave_control::ConstantVelocity)
         };
-        let mut controller = setup::controller(r.benchmark.name(), &self.settings, predictor, &spec)?;
+        let mut controller = setup::controller(r.benchmark.name(), &r.settings, predictor, &spec)?;
         let dir = self.run_dir(r);
         let tmp = partial_dir(&dir);
         let _ = std::fs::remove_dir_all(&tmp);

@@ -7,6 +7,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use weave_control::{ControllerSettings, HlcConfig, MpcSettings};
 
 use crate::benchmarks::Benchmark;
 use crate::error::{ExperimentError, Result};
@@ -154,6 +155,12 @@ pub struct ExperimentSpec {
     pub sensitivity: SensitivitySpec,
     #[serde(default)]
     pub predictor: PredictorSpec,
+    /// Settings of the MPC runs (`weave_control::MpcSettings`; omitted keys keep the defaults).
+    #[serde(default)]
+    pub mpc: MpcSettings,
+    /// Settings of the HLC runs (`weave_control::HlcConfig`).
+    #[serde(default)]
+    pub hlc: HlcConfig,
 }
 
 impl ExperimentSpec {
@@ -164,6 +171,11 @@ impl ExperimentSpec {
             toml::from_str(&text).map_err(|e| ExperimentError::Parse { path: path.into(), why: e.to_string() })?;
         spec.validate().map_err(|(field, why)| ExperimentError::Invalid { path: path.into(), field, why })?;
         Ok(spec)
+    }
+
+    /// The controller settings of the experiment's runs.
+    pub fn settings(&self) -> ControllerSettings {
+        ControllerSettings { mpc: self.mpc, hlc: self.hlc }
     }
 
     /// The spec as `--quick` runs it.
@@ -234,6 +246,8 @@ impl ExperimentSpec {
         if self.kind == ExperimentKind::PredictorAccuracy && q.predictor.scenarios < 3 {
             return bad("predictor.scenarios", "needs at least 3 scenarios (one per split)");
         }
+        self.mpc.validate().map_err(|e| (format!("mpc.{}", e.field), e.why))?;
+        self.hlc.validate().map_err(|e| (format!("hlc.{}", e.field), e.why))?;
         if (1..=5).contains(&self.predictor.seed) {
             return bad("predictor.seed", "seeds 1-5 are the test seeds of the tables; draw datasets from others");
         }

@@ -174,6 +174,8 @@ fn experiment_files_name_the_bad_field() {
         ("name = \"x\"\ntitle = \"t\"\nkind = \"benchmark-table\"\n[grid]\nbenchmarks = [\"mpc\"]\n[quick]\nseeds = []\n", "quick.seeds"),
         ("name = \"x\"\ntitle = \"t\"\nkind = \"predictor-accuracy\"\n[predictor]\nseed = 3\n", "predictor.seed"),
         ("name = \"x\"\ntitle = \"t\"\nkind = \"table\"\n", "kind"),
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"benchmark-table\"\n[grid]\nbenchmarks = [\"mpc\"]\n[mpc.weights]\nexit_y = -1.0\n", "mpc.weights.exit_y"),
+        ("name = \"x\"\ntitle = \"t\"\nkind = \"benchmark-table\"\n[grid]\nbenchmarks = [\"mpc\"]\n[hlc]\nharmony = 1.0\n", "harmony"),
     ];
     for (i, (text, field)) in cases.iter().enumerate() {
         let p = dir.join(format!("case{i}.toml"));

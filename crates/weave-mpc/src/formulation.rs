@@ -36,8 +36,10 @@ use crate::qp::QpProblem;
 /// Lowest speed at which the bicycle model is linearised [m/s].
 pub const MIN_LINEARISATION_SPEED: f64 = 2.0;
 
-/// Weights of the cost terms relative to safety (the upper level may set them per cell).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Weights of the cost terms relative to safety (the upper level may set them per cell); the
+/// default is the paper's conventional set.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MpcWeights {
     pub effort: f64,
     pub exit_x: f64,
@@ -52,10 +54,17 @@ impl MpcWeights {
     pub const CONVENTIONAL: MpcWeights = MpcWeights { effort: 0.05, exit_x: 0.25, exit_y: 0.5, vel: 0.5, acc: 0.05 };
 }
 
+impl Default for MpcWeights {
+    fn default() -> Self {
+        Self::CONVENTIONAL
+    }
+}
+
 /// Algorithm settings with their defaults. `dt`, `circle_radius` and `lane_width` are fixed by
 /// the scenario: the closed-loop controller (`weave-control`) overwrites them from the world at
 /// every step, so the defaults here only serve QPs built by hand and recorded QP sets.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MpcConfig {
     /// Horizon P [steps] (16).
     pub horizon: usize,

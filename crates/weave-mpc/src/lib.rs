@@ -19,9 +19,11 @@ pub mod formulation;
 pub mod model;
 pub mod qp;
 pub mod record;
+pub mod setting_error;
 pub mod solvers;
 
 pub use qp::{QpProblem, QpSolution, QpSolver, QpStatus};
+pub use setting_error::SettingError;
 pub use solvers::clarabel::ClarabelSolver;
 pub use solvers::structured::StructuredSolver;
 pub use solvers::SolverKind;

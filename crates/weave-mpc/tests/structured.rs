@@ -275,9 +275,9 @@ fn bad_settings_name_the_field() {
     use weave_mpc::solvers::structured::StructuredSettings;
     assert!(StructuredSettings::default().validate().is_ok());
     let bad = StructuredSettings { eps: 0.0, ..Default::default() };
-    assert!(bad.validate().unwrap_err().contains("`eps`"));
+    assert!(bad.validate().unwrap_err().field == "eps");
     let bad = StructuredSettings { bound_prune_fraction: f64::NAN, ..Default::default() };
-    assert!(bad.validate().unwrap_err().contains("`bound_prune_fraction`"));
+    assert!(bad.validate().unwrap_err().field == "bound_prune_fraction");
     let bad = StructuredSettings { max_iter: 0, ..Default::default() };
-    assert!(bad.validate().unwrap_err().contains("`max_iter`"));
+    assert!(bad.validate().unwrap_err().field == "max_iter");
 }

@@ -5,6 +5,8 @@
 //! in the `Default` impls below and unknown keys rejected.
 
 use serde::{Deserialize, Serialize};
+use weave_mpc::setting_error::check;
+use weave_mpc::SettingError;
 use weave_sim::idm::IdmParams;
 
 /// The parameters of the harmonious lane-change decision that HLC-G's upper level sets per cell.
@@ -123,14 +125,6 @@ impl Default for HlcConfig {
     }
 }
 
-fn check(ok: bool, field: &str, why: &str) -> Result<(), String> {
-    if ok {
-        Ok(())
-    } else {
-        Err(format!("hlc.{field}: {why}"))
-    }
-}
-
 fn pos(v: f64) -> bool {
     v.is_finite() && v > 0.0
 }
@@ -141,7 +135,7 @@ fn nonneg(v: f64) -> bool {
 
 impl HlcParams {
     /// Check every field; the error names the first bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         check(nonneg(self.harmony_weight), "params.harmony_weight", "must be non-negative")?;
         check(self.threshold.is_finite(), "params.threshold", "must be finite")?;
         check(pos(self.urgency_distance_m), "params.urgency_distance_m", "must be positive")
@@ -150,7 +144,7 @@ impl HlcParams {
 
 impl HlcConfig {
     /// Check every field; the error names the first bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         self.params.validate()?;
         check(pos(self.decision_period_s), "decision_period_s", "must be positive")?;
         check(pos(self.sensing_range_m), "sensing_range_m", "must be positive")?;

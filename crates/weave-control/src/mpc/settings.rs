@@ -4,13 +4,16 @@
 use std::fmt;
 use std::str::FromStr;
 
+use serde::{Deserialize, Serialize};
 use weave_mpc::formulation::{MpcConfig, MpcWeights};
+use weave_mpc::setting_error::check;
 use weave_mpc::solvers::structured::StructuredSettings;
-use weave_mpc::SolverKind;
+use weave_mpc::{SettingError, SolverKind};
 use weave_sim::WorldView;
 
 /// Which formulation the CAVs run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum MpcVariant {
     /// The paper's plain formulation: fixed exit attraction, free-flow speed target, no V2V
     /// cooperation beyond sharing plans.
@@ -49,7 +52,8 @@ impl FromStr for MpcVariant {
 }
 
 /// Exit behaviour of the `weave` variant (`mpc::exits`), with its defaults.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ExitConfig {
     /// Distance D per lane change still to make over which urgency rises from 0 to 1 [m] (400,
     /// as the default human drivers): u = clamp(1 - d / (n D), 0, 1).
@@ -92,17 +96,9 @@ impl Default for ExitConfig {
     }
 }
 
-fn check(ok: bool, field: &str, why: &str) -> Result<(), String> {
-    if ok {
-        Ok(())
-    } else {
-        Err(format!("{field}: {why}"))
-    }
-}
-
 impl ExitConfig {
     /// Check every field; the error names the first bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         check(pos(self.urgency_distance_m), "exits.urgency_distance_m", "must be positive")?;
@@ -118,8 +114,10 @@ impl ExitConfig {
     }
 }
 
-/// Settings of the MPC controller with their defaults.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Settings of the MPC controller with their defaults (TOML: the `[mpc]` table of an experiment
+/// file, with `[mpc.config]`, `[mpc.weights]`, `[mpc.structured]` and `[mpc.exits]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MpcSettings {
     pub config: MpcConfig,
     /// Weights used by every CAV (the upper level replaces them per cell).
@@ -160,7 +158,7 @@ impl MpcSettings {
     }
 
     /// Check every field; the error names the first bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         let c = &self.config;
         check(c.horizon >= 1, "config.horizon", "must be at least 1")?;
         check(c.dt.is_finite() && c.dt > 0.0, "config.dt", "must be positive")?;
@@ -171,7 +169,7 @@ impl MpcSettings {
         }
         check(self.sensing_range_m.is_finite() && self.sensing_range_m > 0.0, "sensing_range_m", "must be positive")?;
         check(self.politeness.is_finite() && self.politeness >= 0.0, "politeness", "must be non-negative")?;
-        self.structured.validate()?;
+        self.structured.validate().map_err(|e| e.within("structured"))?;
         self.exits.validate()
     }
 }

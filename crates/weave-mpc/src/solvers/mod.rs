@@ -12,7 +12,8 @@ pub mod structured;
 use crate::qp::QpSolver;
 
 /// The QP solver backends, by name.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum SolverKind {
     /// The structured interior-point solver (the default).
     #[default]

@@ -37,6 +37,7 @@ mod parse;
 use parse::{Parsed, Plan, RowKind};
 
 use crate::qp::{QpProblem, QpSolution, QpSolver, QpStatus};
+use crate::setting_error::{check, SettingError};
 
 /// Tolerance of an `AlmostSolved` answer at the iteration limit (like Clarabel's reduced accuracy).
 const EPS_ALMOST: f64 = 1e-6;
@@ -46,7 +47,8 @@ const EPS_ALMOST: f64 = 1e-6;
 const REFINE_SPREAD: f64 = 1e8;
 
 /// Settings of the structured solver.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct StructuredSettings {
     /// Relative tolerance of the residuals and the gap (1e-11).
     pub eps: f64,
@@ -90,32 +92,14 @@ impl Default for StructuredSettings {
 
 impl StructuredSettings {
     /// Check the settings; the error names the field.
-    pub fn validate(&self) -> Result<(), String> {
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!("structured solver setting `{name}` must be positive and finite, got {v}"))
-            }
-        };
-        positive("eps", self.eps)?;
-        positive("eps_settled", self.eps_settled)?;
-        if self.input_tol.is_nan() || self.input_tol < 0.0 {
-            return Err(format!("structured solver setting `input_tol` must be >= 0, got {}", self.input_tol));
-        }
-        if self.max_iter == 0 {
-            return Err("structured solver setting `max_iter` must be at least 1".into());
-        }
-        if self.prune_margin.is_nan() {
-            return Err("structured solver setting `prune_margin` must be a number".into());
-        }
-        if self.bound_prune_fraction.is_nan() || self.bound_prune_fraction < 0.0 {
-            return Err(format!(
-                "structured solver setting `bound_prune_fraction` must be >= 0, got {}",
-                self.bound_prune_fraction
-            ));
-        }
-        Ok(())
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        check(positive(self.eps), "eps", "must be positive and finite")?;
+        check(positive(self.eps_settled), "eps_settled", "must be positive and finite")?;
+        check(self.input_tol >= 0.0, "input_tol", "must be >= 0")?;
+        check(self.max_iter >= 1, "max_iter", "must be at least 1")?;
+        check(!self.prune_margin.is_nan(), "prune_margin", "must be a number")?;
+        check(self.bound_prune_fraction >= 0.0, "bound_prune_fraction", "must be >= 0")
     }
 }
 
