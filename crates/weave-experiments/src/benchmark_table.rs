@@ -171,13 +171,7 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
     let md_path = dir.join("benchmark.md");
     weave_sim::output::write_atomic(&md_path, md.as_bytes()).map_err(|x| crate::ExperimentError::io(&md_path, x))?;
     files.push(PathBuf::from(&e.name).join("benchmark.md"));
-    Ok(Section {
-        name: e.name.clone(),
-        title: e.title.clone(),
-        description: e.description.clone(),
-        markdown: md,
-        files,
-    })
+    Ok(Section::new(e, md, files))
 }
 
 fn markdown(e: &ExperimentSpec, rows: &[Row], base_speed: Option<f64>, base_flow: Option<f64>) -> String {

@@ -157,13 +157,7 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
             files.push(PathBuf::from(&e.name).join(format!("{stem}.{ext}")));
         }
     }
-    Ok(Section {
-        name: e.name.clone(),
-        title: e.title.clone(),
-        description: e.description.clone(),
-        markdown: md,
-        files,
-    })
+    Ok(Section::new(e, md, files))
 }
 
 fn capacity_chart(csv: &Path) -> Result<Chart> {
@@ -271,11 +265,5 @@ pub fn write_sensitivity(e: &ExperimentSpec, results: &[RunResult], root: &Path)
     let csv_path = dir.join("sensitivity.csv");
     write_csv(&csv_path, &["setting", "value", "penetration", "capacity"], &rows)?;
     let files = vec![PathBuf::from(&e.name).join("sensitivity.csv")];
-    Ok(Section {
-        name: e.name.clone(),
-        title: e.title.clone(),
-        description: e.description.clone(),
-        markdown: md,
-        files,
-    })
+    Ok(Section::new(e, md, files))
 }

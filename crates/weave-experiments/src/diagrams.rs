@@ -141,13 +141,7 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
             e.name
         ));
     }
-    Ok(Section {
-        name: e.name.clone(),
-        title: e.title.clone(),
-        description: e.description.clone(),
-        markdown: md,
-        files,
-    })
+    Ok(Section::new(e, md, files))
 }
 
 fn queuing_chart(csv: &Path, p: f64) -> Result<Chart> {

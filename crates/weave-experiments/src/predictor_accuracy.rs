@@ -123,13 +123,7 @@ pub fn write(e: &ExperimentSpec, root: &Path) -> Result<Section> {
         }
         md.push('\n');
     }
-    Ok(Section {
-        name: e.name.clone(),
-        title: e.title.clone(),
-        description: e.description.clone(),
-        markdown: md,
-        files,
-    })
+    Ok(Section::new(e, md, files))
 }
 
 fn chart(csv: &Path, axis: &str) -> Result<Chart> {

@@ -19,6 +19,13 @@ pub struct Section {
     pub files: Vec<PathBuf>,
 }
 
+impl Section {
+    /// The section of experiment `e` with its body and files.
+    pub fn new(e: &crate::spec::ExperimentSpec, markdown: String, files: Vec<PathBuf>) -> Self {
+        Self { name: e.name.clone(), title: e.title.clone(), description: e.description.clone(), markdown, files }
+    }
+}
+
 /// Write a CSV file atomically from a header and rows.
 pub fn write_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());

@@ -118,17 +118,11 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
             _ => is_chosen || runner.all_finished(&runs),
         };
         if !ready {
-            sections.push(Section {
-                name: e.name.clone(),
-                title: e.title.clone(),
-                description: e.description.clone(),
-                markdown: format!(
-                    "Not yet run: `weave reproduce{} --only {}`.\n",
-                    if o.quick { " --quick" } else { "" },
-                    e.name
-                ),
-                files: Vec::new(),
-            });
+            sections.push(Section::new(
+                e,
+                format!("Not yet run: `weave reproduce{} --only {}`.\n", if o.quick { " --quick" } else { "" }, e.name),
+                Vec::new(),
+            ));
             continue;
         }
         let (results, _) = runner.run(&runs)?;

@@ -192,7 +192,7 @@ fn the_shipped_experiment_files_are_valid() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments");
     let specs = weave_experiments::spec::load_dir(&dir).expect("valid experiment files");
     let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
-    assert_eq!(names, ["benchmark", "capacity", "diagrams", "predictor", "sensitivity"]);
+    assert_eq!(names, ["benchmark-peak", "benchmark", "capacity", "diagrams", "predictor", "sensitivity"]);
     for s in &specs {
         s.quick().validate().unwrap();
         // Every reported table uses the test seeds 1-5 (the quick variant a subset).
