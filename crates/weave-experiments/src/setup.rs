@@ -92,9 +92,9 @@ pub fn controller(
     if name == "mpc" {
         // A learned predictor knows one step and horizon; refuse a scenario it cannot serve
         // rather than predict at constant velocity without saying so.
-        predictor
-            .supports(settings.mpc.config.horizon, spec.dt_s)
-            .map_err(|why| err(format!("{why}: use the constant-velocity predictor (cv) for this scenario")))?;
+        predictor.supports(settings.mpc.config.horizon, spec.dt_s).map_err(|why| {
+            err(format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
+        })?;
     }
     weave_control::build_from(name, settings, predictor).map_err(err)
 }
