@@ -7,7 +7,7 @@ use weave_control::hlc::coordination::{conflict, grant};
 use weave_control::hlc::decision::{choose, Candidate, Incentive};
 use weave_control::hlc::harmony::{mean_speed_change, HarmonyInputs};
 use weave_control::{Controller, HlcConfig, HlcController, HlcParams};
-use weave_sim::driver::{lane_change_accels, urgency_over};
+use weave_sim::driver::lane_change_accels;
 use weave_sim::mobil::MobilParams;
 use weave_sim::spec::InitialVehicleSpec;
 use weave_sim::{Command, ScenarioSpec, Simulation, VehicleKind};
@@ -31,11 +31,8 @@ fn slot_of(sim: &Simulation, id: u32) -> usize {
 fn decide(sim: &Simulation, id: u32, cfg: &HlcConfig) -> Option<Candidate> {
     let view = sim.view();
     let slot = slot_of(sim, id);
-    let me = &view.vehicles[slot];
-    let u = urgency_over(view.road, me, cfg.params.urgency_distance_m);
-    let limit = view.road.speed_limit;
-    let p = cfg.idm.params(limit * (1.0 - cfg.slowdown * u * u));
-    choose(&view, slot, cfg, &cfg.params, &p, &cfg.idm.params(limit), u)
+    let (u, p) = cfg.driving(&cfg.params, view.road, &view.vehicles[slot]);
+    choose(&view, slot, cfg, &cfg.params, &p, &cfg.idm.params(view.road.speed_limit), u)
 }
 
 fn mobil_only(politeness: f64) -> HlcConfig {
@@ -52,9 +49,7 @@ fn mobil_only(politeness: f64) -> HlcConfig {
 fn mobil_choice(sim: &Simulation, id: u32, cfg: &HlcConfig, targets: &[u8], mandatory: bool) -> Option<u8> {
     let view = sim.view();
     let slot = slot_of(sim, id);
-    let me = &view.vehicles[slot];
-    let u = urgency_over(view.road, me, cfg.params.urgency_distance_m);
-    let p = cfg.idm.params(view.road.speed_limit * (1.0 - cfg.slowdown * u * u));
+    let (u, p) = cfg.driving(&cfg.params, view.road, &view.vehicles[slot]);
     let mut best: Option<(f64, u8)> = None;
     for &t in targets {
         let a = lane_change_accels(&view, slot, &p, t);

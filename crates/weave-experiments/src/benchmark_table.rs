@@ -188,24 +188,14 @@ fn markdown(e: &ExperimentSpec, rows: &[Row], base_speed: Option<f64>, base_flow
     let (ps0, pf0) = paper::benchmark(0.0, Benchmark::Hdm).expect("the paper's HDM row");
     for r in rows {
         let pp = paper::benchmark(r.penetration, r.benchmark);
-        let paper_speed = pp
-            .map(|x| {
-                if r.benchmark == Benchmark::Hdm {
-                    format!("{:.2}", x.0)
-                } else {
-                    format!("{:.2} ({})", x.0, pct(improvement_pct(x.0, ps0)))
-                }
-            })
-            .unwrap_or_else(|| "-".into());
-        let paper_flow = pp
-            .map(|x| {
-                if r.benchmark == Benchmark::Hdm {
-                    format!("{:.0}", x.1)
-                } else {
-                    format!("{:.0} ({})", x.1, pct(improvement_pct(x.1, pf0)))
-                }
-            })
-            .unwrap_or_else(|| "-".into());
+        // The paper's value, with its improvement over its HDM row except on that row.
+        let paper_cell = |x: Option<f64>, base: f64, digits: usize| match x {
+            Some(v) if r.benchmark == Benchmark::Hdm => format!("{v:.digits$}"),
+            Some(v) => format!("{v:.digits$} ({})", pct(improvement_pct(v, base))),
+            None => "-".into(),
+        };
+        let paper_speed = paper_cell(pp.map(|x| x.0), ps0, 2);
+        let paper_flow = paper_cell(pp.map(|x| x.1), pf0, 0);
         let p = format!("{:.0} %", 100.0 * r.penetration);
         if let Some(why) = r.not_built {
             let _ = writeln!(

@@ -15,6 +15,8 @@ pub enum ExperimentError {
     Scenario(#[from] weave_sim::ScenarioError),
     #[error("controller `{name}`: {why}")]
     Controller { name: String, why: String },
+    #[error("unknown predictor `{0}`; known: evolve, cv")]
+    UnknownPredictor(String),
     #[error("predictor: {0}")]
     Predictor(#[from] weave_predict::PredictError),
     #[error("run {run}: {why}")]

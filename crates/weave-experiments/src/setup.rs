@@ -74,9 +74,7 @@ pub fn predictor(name: &str, model_dir: Option<&Path>) -> Result<Box<dyn Traject
             };
             Ok(Box::new(p))
         }
-        other => {
-            Err(ExperimentError::Controller { name: other.into(), why: "unknown predictor; known: evolve, cv".into() })
-        }
+        other => Err(ExperimentError::UnknownPredictor(other.into())),
     }
 }
 

@@ -143,6 +143,13 @@ impl HlcParams {
 }
 
 impl HlcConfig {
+    /// Urgency u of CAV `me` (with the urgency distance of `params`) and its IDM parameters, the
+    /// desired speed the speed limit lowered to v_0 (1 - sigma u^2).
+    pub fn driving(&self, params: &HlcParams, road: &weave_sim::Road, me: &weave_sim::Vehicle) -> (f64, IdmParams) {
+        let u = weave_sim::driver::urgency_over(road, me, params.urgency_distance_m);
+        (u, self.idm.params(road.speed_limit * (1.0 - self.slowdown * u * u)))
+    }
+
     /// Check every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), SettingError> {
         self.params.validate()?;

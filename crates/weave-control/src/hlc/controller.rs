@@ -1,7 +1,8 @@
 //! The HLC controller: every CAV follows by IDM, decides on lane changes every decision period
 //! (all CAVs at the same instants), and the candidates are coordinated before they start.
 
-use weave_sim::driver::{continuing_change, drive, urgency_over};
+use weave_sim::driver::{continuing_change, drive};
+use weave_sim::idm::IdmParams;
 use weave_sim::{Command, Controller, WorldView};
 
 use super::config::HlcConfig;
@@ -12,8 +13,8 @@ use super::decision::{choose, Candidate};
 #[derive(Clone, Debug)]
 pub struct HlcController {
     config: HlcConfig,
-    /// Per CAV of the current step: its target lane (None: keep).
-    targets: Vec<Option<u8>>,
+    /// Per CAV of the current step: its target lane (None: keep), urgency and IDM parameters.
+    drives: Vec<(Option<u8>, f64, IdmParams)>,
     candidates: Vec<Candidate>,
     decisions: u64,
     started: u64,
@@ -23,7 +24,7 @@ pub struct HlcController {
 impl HlcController {
     /// An HLC-L controller; `config` must pass [`HlcConfig::validate`].
     pub fn new(config: HlcConfig) -> Self {
-        Self { config, targets: Vec::new(), candidates: Vec::new(), decisions: 0, started: 0, deferred: 0 }
+        Self { config, drives: Vec::new(), candidates: Vec::new(), decisions: 0, started: 0, deferred: 0 }
     }
 
     pub fn config(&self) -> &HlcConfig {
@@ -45,15 +46,13 @@ impl Controller for HlcController {
     fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
         let cfg = self.config;
         let params = cfg.params;
-        let limit = view.road.speed_limit;
-        let cav_idm = cfg.idm.params(limit);
+        let cav_idm = cfg.idm.params(view.road.speed_limit);
         let deciding = self.decision_step(view);
-        self.targets.clear();
+        self.drives.clear();
         self.candidates.clear();
         for &slot in cavs {
             let me = &view.vehicles[slot];
-            let u = urgency_over(view.road, me, params.urgency_distance_m);
-            let p = cfg.idm.params(limit * (1.0 - cfg.slowdown * u * u));
+            let (u, p) = cfg.driving(&params, view.road, me);
             let target = if me.target_lane.is_some() {
                 continuing_change(view, me)
             } else {
@@ -65,22 +64,18 @@ impl Controller for HlcController {
                 }
                 None
             };
-            self.targets.push(target);
+            self.drives.push((target, u, p));
         }
         let granted =
             if cfg.coordination { grant(&self.candidates, cfg.sensing_range_m) } else { self.candidates.clone() };
         self.deferred += (self.candidates.len() - granted.len()) as u64;
         self.started += granted.len() as u64;
         let mut g = granted.iter().peekable();
-        for (k, (&slot, o)) in cavs.iter().zip(out.iter_mut()).enumerate() {
-            let mut target = self.targets[k];
+        for ((&slot, o), &(mut target, u, p)) in cavs.iter().zip(out.iter_mut()).zip(&self.drives) {
             // Candidates are pushed in the order of `cavs`, and `grant` keeps that order.
             if let Some(c) = g.next_if(|c| c.slot == slot) {
                 target = Some(c.target);
             }
-            let me = &view.vehicles[slot];
-            let u = urgency_over(view.road, me, params.urgency_distance_m);
-            let p = cfg.idm.params(limit * (1.0 - cfg.slowdown * u * u));
             *o = drive(view, slot, &p, u, target, cfg.yields);
         }
     }
