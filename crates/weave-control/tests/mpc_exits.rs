@@ -1,7 +1,8 @@
 //! The exit behaviour of the `weave` variant: gap seeking, exclusive claims and gap opening.
 
+use weave_control::predictor::{Scene, Trajectory, TrajectoryPredictor};
 use weave_control::{ConstantVelocity, MpcController, MpcSettings, MpcVariant};
-use weave_sim::{ScenarioSpec, Simulation, VehicleKind};
+use weave_sim::{ScenarioSpec, Simulation, VehicleKind, WorldView};
 
 mod common;
 use common::{empty, veh};
@@ -115,6 +116,59 @@ fn a_cav_asked_to_yield_opens_the_gap_and_the_requester_takes_it() {
     });
     assert!(mpc.statistics().yielding_steps > 0, "nobody yielded");
     assert_eq!(lane_at_end, Some(1), "the requester missed its exit");
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+}
+
+/// A predictor that, like the learned one in a standing queue, predicts every human driver to
+/// start: 1.25 m/s^2 forward from its current speed, and 0.25 m/s sideways toward its
+/// destination lane.
+struct EagerStart;
+
+impl TrajectoryPredictor for EagerStart {
+    fn name(&self) -> &str {
+        "eager-start"
+    }
+
+    fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {
+        let one = |s: usize| -> Trajectory {
+            let v = &view.vehicles[s];
+            let side = match view.road.destination_lane(v.lane, v.destination).cmp(&v.lane) {
+                std::cmp::Ordering::Greater => 1.0,
+                std::cmp::Ordering::Less => -1.0,
+                std::cmp::Ordering::Equal => 0.0,
+            };
+            (1..=horizon)
+                .map(|k| {
+                    let t = dt * k as f64;
+                    [v.state.x + v.state.speed * t + 0.625 * t * t, v.state.y + side * 0.25 * t, 0.0]
+                })
+                .collect()
+        };
+        scenes.iter().map(|sc| sc.hvs.iter().map(|&s| one(s)).collect()).collect()
+    }
+}
+
+/// The swap deadlock of docs/mpc.md, from standstill: a CAV on lane 1 bound for the off-ramp and
+/// a human driver on the auxiliary lane bound for the mainline, stopped side by side near the
+/// zone end with the CAV 4 m ahead and free road in front of both. The driver waits for the CAV to
+/// move ahead (it cannot drop back from standstill); a CAV that believes the standing driver's
+/// predicted start never starts itself. Both must reach their exits.
+#[test]
+fn a_standing_swap_pair_does_not_deadlock() {
+    let mut s = empty(40.0);
+    s.vehicles = vec![veh(1, 411.0, 0.0, "cav", "offramp"), veh(0, 407.0, 0.0, "hv", "mainline")];
+    let mut mpc = MpcController::new(MpcSettings::default(), Box::new(EagerStart));
+    let mut lanes_at_end = [None, None];
+    let sim = run(s, 4, &mut mpc, |sim, _| {
+        for v in sim.vehicles() {
+            let k = v.id as usize;
+            if k < 2 && v.left_weaving_zone && lanes_at_end[k].is_none() {
+                lanes_at_end[k] = Some(v.lane);
+            }
+        }
+    });
+    assert_eq!(lanes_at_end, [Some(0), Some(1)], "a vehicle of the pair missed its exit (or never got there)");
+    assert_eq!(sim.counters().misses, 0);
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
 }
 

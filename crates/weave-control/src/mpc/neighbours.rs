@@ -54,20 +54,30 @@ pub(crate) fn neighbour_slots(view: &WorldView<'_>, slot: usize, lanes: &[u8], r
     out
 }
 
+/// Below this speed an HV counts as standing (`weave` variant) [m/s].
+pub const STANDING_SPEED_MPS: f64 = 0.5;
+
 /// Predicted trajectory of vehicle `s`: a CAV's shifted plan (from `plan`), else the predictor's
-/// (`hv`), else constant velocity.
+/// (`hv`), else constant velocity. With `hold_standing` (the `weave` variant) a standing HV is
+/// predicted where it stands: the learned predictor extrapolates a start from a standing queue
+/// that the driver may never make, and a standing HV beside a standing CAV, predicted to start
+/// and drift toward the CAV's lane, blocks the CAV's own start while the driver waits for the CAV
+/// (the swap deadlock of docs/mpc.md).
 pub(crate) fn trajectory(
     view: &WorldView<'_>,
     s: usize,
     hv: &BTreeMap<usize, Trajectory>,
     plan: Option<&[[f64; 4]]>,
     horizon: usize,
+    hold_standing: bool,
 ) -> Trajectory {
     let v = &view.vehicles[s];
     if v.kind == VehicleKind::Cav {
         if let Some(plan) = plan {
             return shifted(plan, view.dt).iter().map(|x| [x[0], x[1], x[2]]).collect();
         }
+    } else if hold_standing && v.state.speed < STANDING_SPEED_MPS {
+        return ConstantVelocity::trajectory(view, s, horizon, view.dt);
     }
     hv.get(&s).cloned().unwrap_or_else(|| ConstantVelocity::trajectory(view, s, horizon, view.dt))
 }

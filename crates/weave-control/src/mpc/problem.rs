@@ -76,6 +76,7 @@ pub(crate) fn lane_options<'p>(
     let reference = plan_of(me.id)
         .map(|p| shifted(p, view.dt))
         .unwrap_or_else(|| constant_speed_reference(state_vec(me), cfg.horizon, cfg.dt));
+    let hold_standing = settings.variant == MpcVariant::Weave;
     let neighbours = |changing: bool| -> Vec<Neighbour> {
         let mut out: Vec<Neighbour> = slots
             .iter()
@@ -83,7 +84,7 @@ pub(crate) fn lane_options<'p>(
                 Some(s) => {
                     let nv = &view.vehicles[s];
                     Neighbour {
-                        traj: trajectory(view, s, hv, plan_of(nv.id), cfg.horizon),
+                        traj: trajectory(view, s, hv, plan_of(nv.id), cfg.horizon, hold_standing),
                         speed: nv.state.speed,
                         role: role(on_target, changing, is_leader),
                         lf: nv.dims.bicycle.lf,
