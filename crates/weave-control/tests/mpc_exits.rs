@@ -2,6 +2,7 @@
 
 use weave_control::predictor::{Scene, Trajectory, TrajectoryPredictor};
 use weave_control::{ConstantVelocity, MpcController, MpcSettings, MpcVariant};
+use weave_sim::spec::ScriptedSpec;
 use weave_sim::{ScenarioSpec, Simulation, VehicleKind, WorldView};
 
 mod common;
@@ -170,6 +171,39 @@ fn a_standing_swap_pair_does_not_deadlock() {
     assert_eq!(lanes_at_end, [Some(0), Some(1)], "a vehicle of the pair missed its exit (or never got there)");
     assert_eq!(sim.counters().misses, 0);
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+}
+
+/// A CAV on lane 1 starts 3 m (bumper to bumper) behind a vehicle driving at a steady 25 m/s, as
+/// just after a cut-in. It restores its 0.6 s time gap without a hard brake (headway relief); the
+/// paper's formulation brakes far harder to restore it at once.
+#[test]
+fn a_cav_restores_its_time_gap_after_a_cut_in_without_braking_hard() {
+    let hardest = |variant: MpcVariant| {
+        let mut s = empty(20.0);
+        s.scripted = vec![ScriptedSpec { lane: 1, x_m: 108.0, profile: vec![[0.0, 25.0], [20.0, 25.0]] }];
+        s.vehicles = vec![veh(1, 100.0, 25.0, "cav", "mainline")];
+        let mut mpc = controller(variant);
+        let (mut hardest, mut restored_at) = (0.0_f64, None);
+        let sim = run(s, 6, &mut mpc, |sim, _| {
+            let vs = sim.vehicles();
+            let (Some(c), Some(l)) =
+                (vs.iter().find(|v| v.kind == VehicleKind::Cav), vs.iter().find(|v| v.script.is_some()))
+            else {
+                return;
+            };
+            hardest = hardest.min(c.accel);
+            if restored_at.is_none() && l.state.x - c.state.x - 5.0 >= 1.3 + 0.6 * c.state.speed - 0.5 {
+                restored_at = Some(sim.time());
+            }
+        });
+        assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+        (hardest, restored_at)
+    };
+    let (weave, restored) = hardest(MpcVariant::Weave);
+    assert!(weave > -4.0, "the CAV braked at {weave:.2} m/s^2 after the cut-in");
+    assert!(restored.is_some_and(|t| t < 10.0), "the time gap was not restored within 10 s: {restored:?}");
+    let (paper, _) = hardest(MpcVariant::Paper);
+    assert!(paper < weave - 2.0, "the paper variant was expected to brake harder ({paper:.2} against {weave:.2})");
 }
 
 #[test]

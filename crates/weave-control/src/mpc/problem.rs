@@ -20,7 +20,7 @@
 use std::collections::BTreeMap;
 
 use weave_mpc::decision::LaneOption;
-use weave_mpc::formulation::{constant_speed_reference, LaneProblem, Neighbour, MIN_LINEARISATION_SPEED};
+use weave_mpc::formulation::{constant_speed_reference, LaneProblem, Neighbour, Role, MIN_LINEARISATION_SPEED};
 use weave_sim::driver::lane_change_accels;
 use weave_sim::{Vehicle, WorldView};
 
@@ -33,6 +33,35 @@ use crate::predictor::Trajectory;
 /// (`weave` variant): the heading must build up and come back, so the full reach is never
 /// available.
 pub const LOW_SPEED_REACH: f64 = 0.5;
+
+/// Relative deceleration with which a CAV restores a leader time gap that is short at the start
+/// of its plan (`weave` variant) [m/s^2].
+pub const HEADWAY_RELIEF_DECEL: f64 = 1.5;
+
+/// Headway relief (`weave` variant). The leader row asks for the circle clearance d_0 plus
+/// tau_l v; when a change has just put a vehicle closer than that (a cut-in, or the CAV's own
+/// urgent change with shortened time gaps), the paper's quadratic slack makes the QP brake as hard
+/// as it can to restore the time gap at once, and these full brakes start the shock waves that
+/// break the section down. Here the part of the time-gap term missing at the start,
+/// delta_0 = clamp(d_0 + tau_l v_0 - s_0, 0, tau_l v_0) (s_0 the leader row's current clearance), is
+/// granted at step t as max(0, delta_0 - b_r t^2 / 2), b_r = `HEADWAY_RELIEF_DECEL`: the plan
+/// needs to open the gap no faster than a relative deceleration b_r would, as adaptive cruise
+/// control does after a cut-in, and the grant is computed afresh at every step. The clearance d_0
+/// itself is never relieved. For a leader the row's direction is longitudinal, so the relief is
+/// applied by placing the leader's trajectory ahead by it.
+fn relieve_headway(traj: &mut Trajectory, me: &Vehicle, leader: &Vehicle, cfg: &weave_mpc::formulation::MpcConfig) {
+    let d0 = 2.0 * cfg.circle_radius + cfg.margin;
+    let gap_term = cfg.time_gap_leader * me.state.speed;
+    let s0 = (leader.state.x - leader.dims.bicycle.lr) - (me.state.x + me.dims.bicycle.lf);
+    let deficit = (d0 + gap_term - s0).clamp(0.0, gap_term);
+    if deficit <= 0.0 {
+        return;
+    }
+    for (k, q) in traj.iter_mut().enumerate() {
+        let t = cfg.dt * (k + 1) as f64;
+        q[0] += f64::max(deficit - 0.5 * HEADWAY_RELIEF_DECEL * t * t, 0.0);
+    }
+}
 
 /// The state vector [p_x, p_y, psi, v] of a vehicle.
 pub(crate) fn state_vec(v: &Vehicle) -> [f64; 4] {
@@ -83,13 +112,12 @@ pub(crate) fn lane_options<'p>(
             .map(|&(s, is_leader, on_target)| match s {
                 Some(s) => {
                     let nv = &view.vehicles[s];
-                    Neighbour {
-                        traj: trajectory(view, s, hv, plan_of(nv.id), cfg.horizon, hold_standing),
-                        speed: nv.state.speed,
-                        role: role(on_target, changing, is_leader),
-                        lf: nv.dims.bicycle.lf,
-                        lr: nv.dims.bicycle.lr,
+                    let role = role(on_target, changing, is_leader);
+                    let mut traj = trajectory(view, s, hv, plan_of(nv.id), cfg.horizon, hold_standing);
+                    if settings.variant == MpcVariant::Weave && role == Role::Leader {
+                        relieve_headway(&mut traj, me, nv, &cfg);
                     }
+                    Neighbour { traj, speed: nv.state.speed, role, lf: nv.dims.bicycle.lf, lr: nv.dims.bicycle.lr }
                 }
                 None => absent(me, cfg.horizon),
             })
