@@ -206,6 +206,33 @@ fn a_cav_restores_its_time_gap_after_a_cut_in_without_braking_hard() {
     assert!(paper < weave - 2.0, "the paper variant was expected to brake harder ({paper:.2} against {weave:.2})");
 }
 
+/// A CAV at 6 m/s, 4 m (bumper to bumper) behind a human driver who brakes to a stop within
+/// 0.6 s, while its predictor believes the driver drives on at 6 m/s: the stopping guard stops the
+/// CAV behind it (the contact guard alone, acting below 1 m, comes too late).
+#[test]
+fn a_cav_stops_behind_a_leader_that_stops_unpredicted() {
+    let mut s = empty(10.0);
+    s.scripted = vec![ScriptedSpec { lane: 1, x_m: 200.0, profile: vec![[0.0, 6.0], [0.6, 0.0], [10.0, 0.0]] }];
+    s.vehicles = vec![veh(1, 191.0, 6.0, "cav", "mainline")];
+    struct DrivesOn;
+    impl TrajectoryPredictor for DrivesOn {
+        fn name(&self) -> &str {
+            "drives-on"
+        }
+        fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {
+            let one = |s: usize| -> Trajectory {
+                let v = &view.vehicles[s];
+                (1..=horizon).map(|k| [v.state.x + 6.0 * dt * k as f64, v.state.y, 0.0]).collect()
+            };
+            scenes.iter().map(|sc| sc.hvs.iter().map(|&s| one(s)).collect()).collect()
+        }
+    }
+    let mut mpc = MpcController::new(MpcSettings::default(), Box::new(DrivesOn));
+    let sim = run(s, 7, &mut mpc, |_, _| {});
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+    assert!(mpc.statistics().guarded > 0, "the guard never acted");
+}
+
 #[test]
 fn settings_name_the_bad_field_and_variants_parse() {
     let mut s = MpcSettings::default();

@@ -109,8 +109,15 @@ impl Default for MpcConfig {
 /// How a neighbour relates to the ego, which decides the time-gap part of the safe distance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
-    /// Ahead on a lane the plan uses: time gap on the ego's speed.
+    /// Ahead on a lane the plan uses: time gap on the ego's speed, taken from the reference
+    /// trajectory (a constant in the QP), as the paper's constraint.
     Leader,
+    /// Ahead on a lane the plan uses: time gap on the ego's planned speed v_t, a decision
+    /// variable (the row stays linear, since its direction is longitudinal). A CAV that brakes
+    /// then also shrinks the distance it must keep, as a constant-time-gap policy does; with the
+    /// reference speed, a follower of a braking leader must brake harder than the leader and a
+    /// platoon amplifies a brake down its length (the `weave` variant uses this role).
+    LeaderPlannedSpeed,
     /// Behind on a lane the plan uses: time gap on the neighbour's speed.
     Follower,
     /// On a lane the plan does not use: no time gap.
@@ -308,7 +315,7 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
                 + match nb.role {
                     Role::Leader => p.config.time_gap_leader * r[3],
                     Role::Follower => p.config.time_gap_follower * nb.speed,
-                    Role::Side => 0.0,
+                    Role::Side | Role::LeaderPlannedSpeed => 0.0,
                 };
             let nb_off = [nb.lf, 0.0, -nb.lr];
             for (l, &cl) in offsets.iter().enumerate() {
@@ -322,7 +329,7 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
                     // leader would turn the constraint into "stay ahead" and let the plan drive
                     // through it. Side vehicles get the first-order Taylor direction.
                     let (nx, ny) = match nb.role {
-                        Role::Leader => (-1.0, 0.0),
+                        Role::Leader | Role::LeaderPlannedSpeed => (-1.0, 0.0),
                         Role::Follower => (1.0, 0.0),
                         Role::Side if norm > 1e-9 => (dx / norm, dy / norm),
                         Role::Side => (-1.0, 0.0),
@@ -330,10 +337,15 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
                     let c = 3 * l + wi;
                     // nx (p_x + c_l - cx) + ny (p_y + c_l psi - cy) + iota >= d
                     let rhs = d - nx * (cl - cx) + ny * cy;
-                    rows.push(
-                        &[(lay.x(t, 0), -nx), (lay.x(t, 1), -ny), (lay.x(t, 2), -ny * cl), (lay.slack(t, j, c), -1.0)],
-                        -rhs,
-                    );
+                    let row =
+                        [(lay.x(t, 0), -nx), (lay.x(t, 1), -ny), (lay.x(t, 2), -ny * cl), (lay.slack(t, j, c), -1.0)];
+                    if nb.role == Role::LeaderPlannedSpeed {
+                        // q_x - (p_x + c_l) + iota >= d_0 + tau_l v_t, with v_t on the left.
+                        let tau = p.config.time_gap_leader;
+                        rows.push(&[row[0], row[1], row[2], (lay.x(t, 3), tau), row[3]], -rhs);
+                    } else {
+                        rows.push(&row, -rhs);
+                    }
                     rows.push(&[(lay.slack(t, j, c), -1.0)], 0.0);
                 }
             }

@@ -12,7 +12,7 @@
 //! A problem record: f64 x0[4], lf, lr, y_terminal, y_min, y_max, v_max, u_min[2], u_max[2],
 //! px_hat, y_dest, v_free, v_target (absent in `WEAVEQP1`: there it equals v_free); weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
 //! dt, chi, circle_radius, margin, time_gap_leader, time_gap_follower, max_heading, lane_width; P reference states f64[4]; u32
-//! neighbour count, then per neighbour u8 role (0 leader, 1 follower, 2 side), f64 speed, lf, lr,
+//! neighbour count, then per neighbour u8 role (0 leader, 1 follower, 2 side, 3 leader on the planned speed), f64 speed, lf, lr,
 //! and P f64[3] trajectory points.
 
 use std::io::{self, Read, Write};
@@ -89,6 +89,7 @@ fn encode(p: &LaneProblem) -> Vec<u8> {
             Role::Leader => 0,
             Role::Follower => 1,
             Role::Side => 2,
+            Role::LeaderPlannedSpeed => 3,
         });
         for v in [n.speed, n.lf, n.lr] {
             e.f(v);
@@ -149,6 +150,7 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
             0 => Role::Leader,
             1 => Role::Follower,
             2 => Role::Side,
+            3 => Role::LeaderPlannedSpeed,
             r => return Err(io::Error::new(io::ErrorKind::InvalidData, format!("bad neighbour role {r}"))),
         };
         let (speed, nlf, nlr) = (d.f()?, d.f()?, d.f()?);

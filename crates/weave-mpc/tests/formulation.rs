@@ -126,3 +126,43 @@ fn reused_solver_updates_in_place_and_matches_a_fresh_one() {
     }
     assert_eq!(reused.in_place_updates, 3);
 }
+
+/// Behind a leader that brakes at 3 m/s^2 from 20 m/s, 20 m ahead (circle clearance), the row
+/// with the time gap on the planned speed holds, step by step, in the solution to within half a
+/// metre (the rows are soft; their slack is discounted by chi^t), so the CAV keeps
+/// d_0 + tau_l v_t, with its own braking shrinking the distance it must keep; and it
+/// asks for a gentler first brake than the row on the reference speed, which holds the
+/// reference's 20 m/s fixed over the horizon.
+#[test]
+fn planned_speed_leader_row_keeps_the_time_gap_on_the_planned_speed() {
+    let first_brake = |role: Role| {
+        let mut p = lone([0.0, 1.875, 0.0, 20.0], 1.875);
+        p.y_max = 3.75;
+        let c = p.config;
+        let traj: Vec<[f64; 3]> = (1..=c.horizon)
+            .map(|k| {
+                let t = c.dt * k as f64;
+                let v = (20.0 - 3.0 * t).max(0.0);
+                [25.8 + 20.0 * t - 0.5 * (20.0 - v) * t, 1.875, 0.0]
+            })
+            .collect();
+        p.neighbours.push(Neighbour { traj: traj.clone(), speed: 20.0, role, lf: 1.4, lr: 1.4 });
+        let (qp, lay) = build(&p);
+        let s = ClarabelSolver::default().solve(&qp);
+        assert!(s.status.is_usable(), "{role:?}: {:?}", s.status);
+        assert!(qp.max_violation(&s.x) <= 1e-6);
+        if role == Role::LeaderPlannedSpeed {
+            let d0 = 2.0 * c.circle_radius + c.margin;
+            for t in 1..=c.horizon {
+                let gap = (traj[t - 1][0] - 1.4) - (s.x[lay.x(t, 0)] + 1.4);
+                let need = d0 + c.time_gap_leader * s.x[lay.x(t, 3)];
+                assert!(gap >= need - 0.5, "t {t}: clearance {gap:.3} below {need:.3}");
+            }
+        }
+        s.x[lay.u(0, 0)]
+    };
+    let planned = first_brake(Role::LeaderPlannedSpeed);
+    let reference = first_brake(Role::Leader);
+    assert!(planned < 0.0, "no braking behind a braking leader: {planned}");
+    assert!(planned > reference, "planned-speed row {planned:.2} not gentler than reference-speed row {reference:.2}");
+}

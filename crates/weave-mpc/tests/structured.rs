@@ -5,7 +5,9 @@ use rand_chacha::ChaCha8Rng;
 use weave_mpc::formulation::{build, constant_speed_reference, LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
 use weave_mpc::{ClarabelSolver, QpSolver, QpStatus, StructuredSolver};
 
-fn random_problem(rng: &mut ChaCha8Rng) -> LaneProblem {
+/// A random problem of the MPC structure; with `planned_speed_leaders`, the leaders of about half
+/// of the problems (by start position) take the `weave` variant's row.
+fn random_problem_with(rng: &mut ChaCha8Rng, planned_speed_leaders: bool) -> LaneProblem {
     let c = MpcConfig::default();
     let v0 = rng.random_range(2.0..27.0);
     let lane = rng.random_range(0..2) as f64;
@@ -26,7 +28,12 @@ fn random_problem(rng: &mut ChaCha8Rng) -> LaneProblem {
         let dx = rng.random_range(8.0..60.0) * if j % 2 == 0 { 1.0 } else { -1.0 };
         let ny = ((if j < 2 { lane } else { lane + 1.0 }) + 0.5) * 3.75;
         let vn = rng.random_range(0.0..28.0);
+        // Leaders: the paper's row (time gap on the reference speed) or the `weave` variant's
+        // (time gap on the planned speed, a v_t coefficient in the row), by the start position
+        // so that the random sequence stays the same.
+        let planned_speed = planned_speed_leaders && x0[0] > 150.0;
         let role = match (j % 2 == 0, j < 2 || change) {
+            (true, true) if planned_speed => Role::LeaderPlannedSpeed,
             (true, true) => Role::Leader,
             (false, true) if j >= 2 => Role::Follower,
             _ => Role::Side,
@@ -55,13 +62,17 @@ fn random_problem(rng: &mut ChaCha8Rng) -> LaneProblem {
     }
 }
 
+fn random_problem(rng: &mut ChaCha8Rng) -> LaneProblem {
+    random_problem_with(rng, false)
+}
+
 #[test]
 fn random_feasible_problems_have_the_same_optimum_as_clarabel() {
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     let (mut st, mut cl) = (StructuredSolver::default(), ClarabelSolver::with_tolerance(1e-10));
     let mut solved = 0;
     for i in 0..60 {
-        let p = random_problem(&mut rng);
+        let p = random_problem_with(&mut rng, true);
         let (qp, lay) = build(&p);
         let a = cl.solve(&qp);
         let b = st.solve(&qp);

@@ -164,6 +164,33 @@ fn contact_guard(view: &WorldView<'_>, slot: usize) -> Option<f64> {
     (g.0 < GUARD_GAP_M).then(|| follow_accel(&me.driver.idm, me.state.speed, Some(g)))
 }
 
+/// Deceleration above which the stopping guard of the `weave` variant acts [m/s^2].
+pub const STOPPING_GUARD_DECEL: f64 = 4.0;
+
+/// Room the stopping guard keeps to the leader's stopping point [m].
+pub const STOPPING_GUARD_MARGIN_M: f64 = 0.5;
+
+/// Stopping guard (`weave` variant): the QP's safety rows are soft and its neighbour predictions
+/// can be wrong, so a CAV closing in on a braking leader at low speed can plan to accelerate a
+/// few metres behind it (a collision at 20 %, seed 103, after the leader rows took the planned
+/// speed). If both brake equally hard from now on, the CAV stops behind the leader's stopping
+/// point only if it can brake at b_req = (v^2 - v_L^2) / (2 (s - s_m - v dt)), with s the bumper
+/// gap to its own-lane leader, s_m = `STOPPING_GUARD_MARGIN_M` and one step of reaction. Where
+/// b_req exceeds `STOPPING_GUARD_DECEL`, the CAV's acceleration is capped at -b_req (at most the
+/// fleet's brake). In following at a steady gap b_req is about zero and the guard never acts.
+fn stopping_guard(view: &WorldView<'_>, slot: usize) -> Option<f64> {
+    let me = &view.vehicles[slot];
+    let leader = view.leader(slot, me.lane)?;
+    let (s, v_l) = view.gap(slot, leader);
+    let v = me.state.speed;
+    if v <= v_l {
+        return None;
+    }
+    let room = s - STOPPING_GUARD_MARGIN_M - v * view.dt;
+    let b_req = if room > 1e-3 { (v * v - v_l * v_l) / (2.0 * room) } else { f64::INFINITY };
+    (b_req > STOPPING_GUARD_DECEL).then(|| -b_req.min(view.fleet.max_brake))
+}
+
 impl Controller for MpcController {
     /// `mpc` for the default `weave` variant, `mpc-paper` for the paper's plain formulation.
     fn name(&self) -> &str {
@@ -244,7 +271,8 @@ impl Controller for MpcController {
                     let request_lane = if target_lane.is_none() { job.request_lane } else { None };
                     let mut accel = inputs[0][0];
                     if self.settings.variant == MpcVariant::Weave {
-                        if let Some(cap) = contact_guard(view, job.slot) {
+                        for cap in [contact_guard(view, job.slot), stopping_guard(view, job.slot)].into_iter().flatten()
+                        {
                             self.stats.guarded += u64::from(cap < accel);
                             accel = accel.min(cap);
                         }

@@ -47,14 +47,25 @@ pub const HEADWAY_RELIEF_DECEL: f64 = 1.5;
 /// granted at step t as max(0, delta_0 - b_r t^2 / 2), b_r = `HEADWAY_RELIEF_DECEL`: the plan
 /// needs to open the gap no faster than a relative deceleration b_r would, as adaptive cruise
 /// control does after a cut-in, and the grant is computed afresh at every step. The clearance d_0
-/// itself is never relieved. For a leader the row's direction is longitudinal, so the relief is
-/// applied by placing the leader's trajectory ahead by it.
-fn relieve_headway(traj: &mut Trajectory, me: &Vehicle, leader: &Vehicle, cfg: &weave_mpc::formulation::MpcConfig) {
+/// itself is never relieved. The target-lane leader of a change (`target`) is relieved only when
+/// the CAV is at least d_0 behind it already: relieving it regardless made a CAV cut in less than
+/// a car length behind a human driver (a collision in the test
+/// `mpc_with_the_learned_predictor_drives_the_peak_without_collisions`), and relieving no
+/// target-lane leader at all left 24 of 350 weaving CAVs missing their exits at 100 %, seed 101,
+/// against 0. For a leader the row's direction is longitudinal, so the relief is applied by placing
+/// the leader's trajectory ahead by it.
+fn relieve_headway(
+    traj: &mut Trajectory,
+    me: &Vehicle,
+    leader: &Vehicle,
+    cfg: &weave_mpc::formulation::MpcConfig,
+    target: bool,
+) {
     let d0 = 2.0 * cfg.circle_radius + cfg.margin;
     let gap_term = cfg.time_gap_leader * me.state.speed;
     let s0 = (leader.state.x - leader.dims.bicycle.lr) - (me.state.x + me.dims.bicycle.lf);
     let deficit = (d0 + gap_term - s0).clamp(0.0, gap_term);
-    if deficit <= 0.0 {
+    if deficit <= 0.0 || (target && s0 < d0) {
         return;
     }
     for (k, q) in traj.iter_mut().enumerate() {
@@ -112,10 +123,13 @@ pub(crate) fn lane_options<'p>(
             .map(|&(s, is_leader, on_target)| match s {
                 Some(s) => {
                     let nv = &view.vehicles[s];
-                    let role = role(on_target, changing, is_leader);
-                    let mut traj = trajectory(view, s, hv, plan_of(nv.id), cfg.horizon, hold_standing);
+                    let mut role = role(on_target, changing, is_leader);
                     if settings.variant == MpcVariant::Weave && role == Role::Leader {
-                        relieve_headway(&mut traj, me, nv, &cfg);
+                        role = Role::LeaderPlannedSpeed;
+                    }
+                    let mut traj = trajectory(view, s, hv, plan_of(nv.id), cfg.horizon, hold_standing);
+                    if role == Role::LeaderPlannedSpeed {
+                        relieve_headway(&mut traj, me, nv, &cfg, on_target);
                     }
                     Neighbour { traj, speed: nv.state.speed, role, lf: nv.dims.bicycle.lf, lr: nv.dims.bicycle.lr }
                 }
