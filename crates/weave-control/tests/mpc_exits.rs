@@ -120,14 +120,22 @@ fn a_cav_asked_to_yield_opens_the_gap_and_the_requester_takes_it() {
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
 }
 
-/// A predictor that, like the learned one in a standing queue, predicts every human driver to
-/// start: 1.25 m/s^2 forward from its current speed, and 0.25 m/s sideways toward its
-/// destination lane.
-struct EagerStart;
+/// A predictor with a fixed belief about every human driver: speed `speed` (None: its current
+/// speed), acceleration `accel` from now on, and `lateral` m/s sideways toward its destination
+/// lane.
+struct Believed {
+    speed: Option<f64>,
+    accel: f64,
+    lateral: f64,
+}
 
-impl TrajectoryPredictor for EagerStart {
+/// Like the learned predictor in a standing queue: every human driver starts, 1.25 m/s^2 forward
+/// and 0.25 m/s toward its destination lane.
+const EAGER_START: Believed = Believed { speed: None, accel: 1.25, lateral: 0.25 };
+
+impl TrajectoryPredictor for Believed {
     fn name(&self) -> &str {
-        "eager-start"
+        "believed"
     }
 
     fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {
@@ -138,10 +146,11 @@ impl TrajectoryPredictor for EagerStart {
                 std::cmp::Ordering::Less => -1.0,
                 std::cmp::Ordering::Equal => 0.0,
             };
+            let speed = self.speed.unwrap_or(v.state.speed);
             (1..=horizon)
                 .map(|k| {
                     let t = dt * k as f64;
-                    [v.state.x + v.state.speed * t + 0.625 * t * t, v.state.y + side * 0.25 * t, 0.0]
+                    [v.state.x + speed * t + 0.5 * self.accel * t * t, v.state.y + side * self.lateral * t, 0.0]
                 })
                 .collect()
         };
@@ -158,7 +167,7 @@ impl TrajectoryPredictor for EagerStart {
 fn a_standing_swap_pair_does_not_deadlock() {
     let mut s = empty(40.0);
     s.vehicles = vec![veh(1, 411.0, 0.0, "cav", "offramp"), veh(0, 407.0, 0.0, "hv", "mainline")];
-    let mut mpc = MpcController::new(MpcSettings::default(), Box::new(EagerStart));
+    let mut mpc = MpcController::new(MpcSettings::default(), Box::new(EAGER_START));
     let mut lanes_at_end = [None, None];
     let sim = run(s, 4, &mut mpc, |sim, _| {
         for v in sim.vehicles() {
@@ -214,20 +223,8 @@ fn a_cav_stops_behind_a_leader_that_stops_unpredicted() {
     let mut s = empty(10.0);
     s.scripted = vec![ScriptedSpec { lane: 1, x_m: 200.0, profile: vec![[0.0, 6.0], [0.6, 0.0], [10.0, 0.0]] }];
     s.vehicles = vec![veh(1, 191.0, 6.0, "cav", "mainline")];
-    struct DrivesOn;
-    impl TrajectoryPredictor for DrivesOn {
-        fn name(&self) -> &str {
-            "drives-on"
-        }
-        fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {
-            let one = |s: usize| -> Trajectory {
-                let v = &view.vehicles[s];
-                (1..=horizon).map(|k| [v.state.x + 6.0 * dt * k as f64, v.state.y, 0.0]).collect()
-            };
-            scenes.iter().map(|sc| sc.hvs.iter().map(|&s| one(s)).collect()).collect()
-        }
-    }
-    let mut mpc = MpcController::new(MpcSettings::default(), Box::new(DrivesOn));
+    let mut mpc =
+        MpcController::new(MpcSettings::default(), Box::new(Believed { speed: Some(6.0), accel: 0.0, lateral: 0.0 }));
     let sim = run(s, 7, &mut mpc, |_, _| {});
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
     assert!(mpc.statistics().guarded > 0, "the guard never acted");
