@@ -28,7 +28,10 @@
 //! d = 2 r + margin, plus a time gap times the speed of the rear vehicle of the pair: tau_l times
 //! the ego's reference speed for a leader, tau_f times the follower's speed for the target-lane
 //! follower of a change, so that the ego never tailgates and never cuts in too close. Side
-//! vehicles (on a lane the plan does not use) need only 2 r + margin.
+//! vehicles (on a lane the plan does not use) need only 2 r + margin. A leader of role
+//! [`Role::LeaderPlannedSpeed`] takes tau_l times the ego's planned speed v_t instead, moved to
+//! the left of the row (q_x - p_x - c_l - tau_l v_t + iota >= 2 r + margin): still linear, and a
+//! plan that brakes shrinks the distance it must keep.
 
 use crate::model::LinearBicycle;
 use crate::qp::QpProblem;
