@@ -6,6 +6,7 @@ mod predictor;
 mod replay;
 mod reproduce;
 mod simulate;
+mod upper;
 
 use clap::{Parser, Subcommand};
 
@@ -74,6 +75,9 @@ enum DatasetCmd {
 enum TrainCmd {
     /// Train an HV trajectory predictor (resumes from the output folder's checkpoint).
     Predictor(predictor::TrainArgs),
+    /// Train the upper-level PPO of bilevel-g or bilevel-l (resumes from the output folder's
+    /// checkpoint; a checkpoint after every episode).
+    Upper(upper::TrainUpperArgs),
 }
 
 #[derive(Subcommand)]
@@ -102,6 +106,7 @@ fn main() -> anyhow::Result<()> {
         }
         Cmd::Dataset { what: DatasetCmd::Predictor(a) } => predictor::dataset(a),
         Cmd::Train { what: TrainCmd::Predictor(a) } => predictor::train_cmd(a),
+        Cmd::Train { what: TrainCmd::Upper(a) } => upper::train_upper(a),
         Cmd::Eval { what: EvalCmd::Predictor(a) } => predictor::eval_cmd(a),
         Cmd::Bench { what: BenchCmd::Sim(a) } => simulate::bench_sim(a),
         Cmd::Bench { what: BenchCmd::Mpc(a) } => bench_mpc::bench_mpc(a),

@@ -14,9 +14,13 @@ pub struct SimulateArgs {
     /// Scenario TOML file (default: the built-in Basel scenario).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Controller of the CAVs (hdm, hlc-l, mpc).
+    /// Controller of the CAVs (hdm, hlc-l, mpc, bilevel-g, bilevel-l).
     #[arg(long, default_value = "hdm")]
     pub controller: String,
+    /// Policy folder of `--controller bilevel-g|bilevel-l` (from `weave train upper`; default
+    /// the shipped models/<controller>).
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
     /// HV trajectory predictor of the MPC: evolve (the shipped model), cv (constant velocity).
     #[arg(long, default_value = "evolve")]
     pub predictor: String,
@@ -107,7 +111,8 @@ fn progress_bar(total: u64, quiet: bool) -> ProgressBar {
 pub fn simulate(a: SimulateArgs) -> Result<()> {
     let spec = load_scenario(a.scenario.as_ref(), a.penetration, a.duration)?;
     // The predictor only matters to the MPC; the other controllers need no model file.
-    let predictor: Box<dyn weave_control::TrajectoryPredictor> = if a.controller == "mpc" {
+    let bilevel = weave_experiments::setup::BILEVEL_CONTROLLERS.contains(&a.controller.as_str());
+    let predictor: Box<dyn weave_control::TrajectoryPredictor> = if a.controller == "mpc" || bilevel {
         weave_experiments::setup::predictor(&a.predictor, a.predictor_model.as_deref())?
     } else {
         Box::new(weave_control::ConstantVelocity)
@@ -127,7 +132,12 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         None => weave_control::HlcConfig::default(),
     };
     let settings = weave_control::ControllerSettings { mpc, hlc };
-    let mut controller = weave_experiments::setup::controller(&a.controller, &settings, predictor, &spec)?;
+    let (mut controller, spec) = if bilevel {
+        // The lower level runs with the settings the policy was trained with.
+        weave_experiments::setup::bilevel(&a.controller, a.qp_solver, predictor, spec, a.policy.as_deref())?
+    } else {
+        (weave_experiments::setup::controller(&a.controller, &settings, predictor, &spec)?, spec)
+    };
     let mut sim = Simulation::new(spec, a.seed)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };

@@ -19,6 +19,8 @@ pub enum ExperimentError {
     UnknownPredictor(String),
     #[error("predictor: {0}")]
     Predictor(#[from] weave_predict::PredictError),
+    #[error("upper-level policy: {0}")]
+    Policy(#[from] weave_rl::RlError),
     #[error("run {run}: {why}")]
     Run { run: String, why: String },
     #[error("plot {path}: {why}")]

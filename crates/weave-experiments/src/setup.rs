@@ -96,3 +96,64 @@ pub fn controller(
     }
     weave_control::build_from(name, settings, predictor).map_err(err)
 }
+
+/// Names of the bi-level controllers.
+pub const BILEVEL_CONTROLLERS: &[&str] = &["bilevel-g", "bilevel-l"];
+
+/// The folder of the shipped policy of bi-level controller `name` (`models/<name>`).
+pub fn shipped_policy_dir(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models").join(name)
+}
+
+/// The bi-level controller `name` (`bilevel-g`, `bilevel-l`) with the trained policy in
+/// `policy_dir` (default: the shipped one), over the MPC settings it was trained with (the
+/// solver replaced by `solver` when given) and `predictor`. Returns the controller and `spec` with
+/// the policy's cell count.
+pub fn bilevel(
+    name: &str,
+    solver: Option<weave_mpc::SolverKind>,
+    predictor: Box<dyn TrajectoryPredictor>,
+    mut spec: ScenarioSpec,
+    policy_dir: Option<&Path>,
+) -> Result<(Box<dyn weave_control::Controller>, ScenarioSpec)> {
+    let err = |why: String| ExperimentError::Controller { name: name.into(), why };
+    if !BILEVEL_CONTROLLERS.contains(&name) {
+        return Err(err(format!("not a bi-level controller; known: {}", BILEVEL_CONTROLLERS.join(", "))));
+    }
+    let dir = policy_dir.map(Path::to_path_buf).unwrap_or_else(|| shipped_policy_dir(name));
+    if !dir.join(weave_rl::store::CARD).exists() {
+        return Err(err(format!(
+            "no policy in {}: train one with `weave train upper --controller {name} --out DIR` and pass `--policy DIR`",
+            dir.display()
+        )));
+    }
+    let policy = weave_rl::PpoPolicy::load(&dir)?;
+    let card = policy.card().clone();
+    if card.controller != name {
+        return Err(err(format!("{} holds a `{}` policy", dir.display(), card.controller)));
+    }
+    let env: weave_env::EnvConfig = serde_json::from_value(card.env.clone())
+        .map_err(|e| err(format!("{}: env: {e}", dir.join(weave_rl::store::CARD).display())))?;
+    spec.road.cells_per_lane = env.cells_per_lane;
+    spec.validate()?;
+    let road = weave_sim::Road::from_spec(&spec.road);
+    if road.cell_count() != card.layout.cells() {
+        return Err(err(format!(
+            "the policy knows {} cells, the scenario's road has {}",
+            card.layout.cells(),
+            road.cell_count()
+        )));
+    }
+    let mut mpc = env.mpc;
+    if let Some(s) = solver {
+        mpc.solver = s;
+    }
+    predictor.supports(mpc.config.horizon, spec.dt_s).map_err(|why| {
+        err(format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
+    })?;
+    env.upper.steps_per_period(spec.dt_s).map_err(|e| err(format!("upper.{}: {}", e.field, e.why)))?;
+    let lower = weave_control::MpcController::new(mpc, predictor);
+    let c = weave_control::BiLevelController::new(name, lower, env.upper, Some(Box::new(policy)))
+        .map_err(|e| err(format!("upper.{}: {}", e.field, e.why)))?;
+    Ok((Box::new(c), spec))
+}

@@ -42,6 +42,11 @@ pub struct WorldView<'a> {
 }
 
 impl<'a> WorldView<'a> {
+    /// Per-cell state of the weaving zone ([`crate::detectors::cell_states`]).
+    pub fn cell_states(&self) -> Vec<crate::detectors::CellState> {
+        crate::detectors::cell_states(self.road, self.vehicles)
+    }
+
     /// Slot of the nearest vehicle ahead of vehicle `slot` on `lane`.
     pub fn leader(&self, slot: usize, lane: u8) -> Option<usize> {
         self.index.leader_of(self.vehicles, slot, lane)
@@ -83,7 +88,9 @@ impl<'a> WorldView<'a> {
 }
 
 /// A controller of all CAVs of a run.
-pub trait Controller {
+/// `Send` so that a simulation with its controller can move to another thread (an environment
+/// inside a vectorised or Python runner).
+pub trait Controller: Send {
     /// Name written into the metrics.
     fn name(&self) -> &str;
 

@@ -6,6 +6,9 @@
 
 use serde::Serialize;
 
+use crate::road::Road;
+use crate::vehicle::Vehicle;
+
 /// Counters since the start of the run (warm-up included), so that at every instant
 /// arrived = queued + in network + departed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -64,6 +67,28 @@ pub struct CellState {
     pub count: u32,
     /// Mean speed of those vehicles [m/s] (0 when empty).
     pub mean_speed: f64,
+}
+
+/// Per-cell state of the weaving zone for `vehicles` on `road`, cells indexed as
+/// [`Road::cell_of`] (lane-major: the cells of lane 0 first). A vehicle belongs to the cell of its
+/// centre of gravity; it counts as changing lanes (occupancy) while it is off its destination lane.
+pub fn cell_states(road: &Road, vehicles: &[Vehicle]) -> Vec<CellState> {
+    let mut cells = vec![CellState::default(); road.cell_count()];
+    let mut off = vec![0u32; cells.len()];
+    for v in vehicles {
+        if let Some(c) = road.cell_of(v.lane, v.state.x) {
+            cells[c].count += 1;
+            cells[c].mean_speed += v.state.speed;
+            off[c] += u32::from(road.lanes_to_go(v.lane, v.destination) > 0);
+        }
+    }
+    for (c, o) in cells.iter_mut().zip(off) {
+        if c.count > 0 {
+            c.mean_speed /= f64::from(c.count);
+            c.lane_change_occupancy = f64::from(o) / f64::from(c.count);
+        }
+    }
+    cells
 }
 
 /// Running Edie accumulators of the measured period.

@@ -53,7 +53,9 @@ const SNAP_PSI: f64 = 1e-5;
 /// Collision events kept in the metrics.
 const MAX_EVENTS: usize = 100;
 
-/// A running simulation.
+/// A running simulation. `Clone` copies the whole state (vehicles, queues, pending arrivals,
+/// detectors), so that an environment can warm up once and start episodes from a copy.
+#[derive(Clone)]
 pub struct Simulation {
     pub(crate) spec: ScenarioSpec,
     pub(crate) road: Road,
@@ -387,21 +389,6 @@ impl Simulation {
 
     /// Per-cell state of the weaving zone (lane-major order: lane 0 cells first).
     pub fn cell_states(&self) -> Vec<CellState> {
-        let mut cells = vec![CellState::default(); self.road.cell_count()];
-        let mut off = vec![0u32; cells.len()];
-        for v in &self.vehicles {
-            if let Some(c) = self.road.cell_of(v.lane, v.state.x) {
-                cells[c].count += 1;
-                cells[c].mean_speed += v.state.speed;
-                off[c] += u32::from(self.road.lanes_to_go(v.lane, v.destination) > 0);
-            }
-        }
-        for (c, o) in cells.iter_mut().zip(off) {
-            if c.count > 0 {
-                c.mean_speed /= f64::from(c.count);
-                c.lane_change_occupancy = f64::from(o) / f64::from(c.count);
-            }
-        }
-        cells
+        crate::detectors::cell_states(&self.road, &self.vehicles)
     }
 }

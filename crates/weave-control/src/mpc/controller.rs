@@ -21,6 +21,7 @@ use super::problem::lane_options;
 use super::settings::{scenario_config, MpcSettings, MpcVariant};
 use super::stats::MpcStats;
 use crate::predictor::{scenes, ConstantVelocity, Trajectory, TrajectoryPredictor};
+use crate::upper::CellWeights;
 
 /// Per-CAV memory: its two solvers (keep, change) and its last plan.
 struct CavMemory {
@@ -55,6 +56,8 @@ pub struct MpcController {
     recorded: Vec<LaneProblem>,
     /// The stream of every recorded problem ([`weave_mpc::record::stream_key`]: CAV and option).
     recorded_streams: Vec<u64>,
+    /// Per-cell weights set by an upper level (None: `settings.weights` everywhere).
+    cell_weights: Option<CellWeights>,
 }
 
 impl Default for MpcController {
@@ -74,7 +77,14 @@ impl MpcController {
             record_stride: None,
             recorded: Vec::new(),
             recorded_streams: Vec::new(),
+            cell_weights: None,
         }
+    }
+
+    /// Weights per weaving-zone cell from an upper level: a CAV in a cell uses its cell's
+    /// weights, a CAV outside the zone `settings.weights`. None: `settings.weights` everywhere.
+    pub fn set_cell_weights(&mut self, weights: Option<CellWeights>) {
+        self.cell_weights = weights;
     }
 
     /// The settings this controller runs with.
@@ -125,10 +135,14 @@ impl MpcController {
     fn job(&self, view: &WorldView<'_>, slot: usize, hv: &BTreeMap<usize, Trajectory>, exit: &ExitPlan) -> Job {
         let me = &view.vehicles[slot];
         let plan_of = |id: u32| self.memory.get(&id).and_then(|m| m.plan.as_deref());
+        let mut settings = self.settings;
+        if let Some(w) = self.cell_weights.as_ref().and_then(|c| c.at(view.road, me.lane, me.state.x)) {
+            settings.weights = w;
+        }
         Job {
             slot,
             id: me.id,
-            options: lane_options(view, slot, hv, &self.settings, exit, plan_of),
+            options: lane_options(view, slot, hv, &settings, exit, plan_of),
             fallback: fallback(view, slot),
             request_lane: exit.request_lane,
         }

@@ -58,7 +58,8 @@ pub struct ExitConfig {
     /// Distance D per lane change still to make over which urgency rises from 0 to 1 [m] (400,
     /// as the default human drivers): u = clamp(1 - d / (n D), 0, 1).
     pub urgency_distance_m: f64,
-    /// Gain k_y of the exit-y weight with urgency: alpha_y (1 + k_y u) [-] (4).
+    /// Gain k_y of the exit-y weight with urgency: alpha_y (1 + k_y u) [-] (8; 4 before the third
+    /// tuning round, docs/mpc.md).
     pub exit_y_gain: f64,
     /// Share s by which the time gaps of a change shrink at full urgency: tau (1 - s u) [-] (0.5).
     pub time_gap_shrink: f64,
@@ -83,7 +84,7 @@ impl Default for ExitConfig {
     fn default() -> Self {
         Self {
             urgency_distance_m: 400.0,
-            exit_y_gain: 4.0,
+            exit_y_gain: 8.0,
             time_gap_shrink: 0.5,
             seek_ahead_m: 150.0,
             seek_gain: 0.4,

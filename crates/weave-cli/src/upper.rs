@@ -1,0 +1,176 @@
+//! `weave train upper`: PPO training of the upper level of Bi-Level-G or Bi-Level-L.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use weave_env::{EnvConfig, UpperEnv};
+use weave_rl::{Scope, TrainConfig};
+
+#[derive(Args, Debug)]
+pub struct TrainUpperArgs {
+    /// Bi-level controller to train: bilevel-g (global view) or bilevel-l (local window).
+    #[arg(long)]
+    pub controller: String,
+    /// Episodes (one PPO update after each).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Seed of the initialisation, the episodes' simulation seeds (100 + 1000 seed + episode),
+    /// penetration draws, action noise and minibatch order.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output folder (resumes from its checkpoint).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Scenario: a TOML file or a built-in name (default basel-peak, the 10-minute peak).
+    #[arg(long, default_value = "basel-peak")]
+    pub scenario: String,
+    /// HV predictor of the MPC: evolve (the shipped model) or cv (constant velocity).
+    #[arg(long, default_value = "evolve")]
+    pub predictor: String,
+    /// Cells on each side of the own cell that bilevel-l sees.
+    #[arg(long)]
+    pub window: Option<usize>,
+    /// TOML file of training settings (the keys of `weave_rl::TrainConfig`: `episodes`, `seed`,
+    /// `penetrations`, `[ppo]`, `[nets]`); the flags above override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// TOML file of environment settings (the keys of `weave_env::EnvConfig`: `cells_per_lane`,
+    /// `[upper]`, `[reward]`, `[mpc]`).
+    #[arg(long)]
+    pub env_config: Option<PathBuf>,
+    /// A check of the whole pipeline in seconds: 10 s warm-up, 20 s episodes, 2 episodes,
+    /// 2 update epochs (not a trained policy).
+    #[arg(long)]
+    pub quick: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    toml::from_str(&text).with_context(|| format!("in {}", path.display()))
+}
+
+fn training_chart(out: &Path, log: &[weave_rl::EpisodeLog]) -> Result<()> {
+    use weave_experiments::plot::{draw, Chart, Mark, Series};
+    let pts = |f: fn(&weave_rl::EpisodeLog) -> f64| log.iter().map(|l| ((l.episode + 1) as f64, f(l))).collect();
+    let chart = Chart {
+        title: "Upper-level PPO: episode return and its terms".into(),
+        x_label: "episode".into(),
+        y_label: "sum over the episode".into(),
+        series: vec![
+            Series { label: "return".into(), points: pts(|l| l.episode_return), mark: Mark::LinePoints, colour: 0 },
+            Series { label: "speed term".into(), points: pts(|l| l.speed_term), mark: Mark::Dashed, colour: 1 },
+            Series { label: "flow term".into(), points: pts(|l| l.flow_term), mark: Mark::Dashed, colour: 2 },
+            Series { label: "-2 x misses".into(), points: pts(|l| -2.0 * l.miss_term), mark: Mark::Dashed, colour: 3 },
+        ],
+        from_origin: false,
+    };
+    draw(&chart, &out.join("training"))?;
+    Ok(())
+}
+
+pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
+    let Some(mut scope) = Scope::of_controller(&a.controller) else {
+        bail!("--controller must be bilevel-g or bilevel-l, not `{}`", a.controller);
+    };
+    if let (Scope::Local { window }, Some(w)) = (&mut scope, a.window) {
+        *window = w;
+    }
+    let mut cfg: TrainConfig = match &a.config {
+        Some(p) => read_toml(p)?,
+        None => TrainConfig::default(),
+    };
+    cfg.scope = scope;
+    let mut env_cfg: EnvConfig = match &a.env_config {
+        Some(p) => read_toml(p)?,
+        None => EnvConfig::default(),
+    };
+    let mut spec = weave_experiments::setup::scenario(&a.scenario)?;
+    if a.quick {
+        spec.warmup_s = 10.0;
+        spec.duration_s = 20.0;
+        cfg.episodes = 2;
+        cfg.ppo.update_epochs = 2;
+        env_cfg.upper.period_s = env_cfg.upper.period_s.min(1.0);
+    }
+    if let Some(e) = a.episodes {
+        cfg.episodes = e;
+    }
+    if let Some(s) = a.seed {
+        cfg.seed = s;
+    }
+    cfg.validate().context("training settings")?;
+    // Check the predictor once here, so that a bad name fails before the first episode.
+    let probe = weave_experiments::setup::predictor(&a.predictor, None)?;
+    probe
+        .supports(env_cfg.mpc.config.horizon, spec.dt_s)
+        .map_err(|why| anyhow::anyhow!("{why}: use `--predictor cv` for this scenario"))?;
+    let name = a.predictor.clone();
+    let factory: weave_env::PredictorFactory =
+        Box::new(move || weave_experiments::setup::predictor(&name, None).expect("the predictor loaded once already"));
+    let scenario_name = spec.name.clone();
+    let mut env = UpperEnv::new(spec, env_cfg, factory).context("environment settings")?;
+    let info = weave_rl::RunInfo {
+        scenario: scenario_name,
+        predictor: a.predictor.clone(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        env: serde_json::to_value(env_cfg).expect("settings serialise"),
+    };
+    let steps = env.episode_steps();
+    let pb = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(steps) };
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps {msg}")
+            .expect("valid template"),
+    );
+    let out = a.out.clone();
+    let mut chart_err = None;
+    let trained = weave_rl::train(
+        &cfg,
+        &mut env,
+        &a.out,
+        &info,
+        |p| {
+            pb.set_position(p.step as u64);
+            let last = p.last_return.map(|r| format!(", last return {r:.1}")).unwrap_or_default();
+            pb.set_message(format!("episode {}/{}: return {:.1}{last}", p.episode + 1, p.episodes, p.partial_return));
+        },
+        |log| {
+            if let Err(e) = training_chart(&out, log) {
+                chart_err.get_or_insert(e);
+            }
+            if a.quiet {
+                let l = log.last().expect("one episode");
+                println!(
+                    "episode {}: penetration {:.1}, return {:.2} (speed {:.1}, flow {:.1}, misses {}), {:.0} s",
+                    l.episode + 1,
+                    l.penetration,
+                    l.episode_return,
+                    l.speed_term,
+                    l.flow_term,
+                    l.miss_term,
+                    l.wall_s
+                );
+            }
+        },
+    )?;
+    pb.finish_and_clear();
+    if let Some(e) = chart_err {
+        return Err(e).context("drawing training.png");
+    }
+    if trained.resumed {
+        println!("resumed from the checkpoint in {}", a.out.display());
+    }
+    println!(
+        "{}: {} episodes, final return {:.2}, mean of the last five {:.2}, {:.0} s of training; policy in {}",
+        trained.card.controller,
+        trained.card.episodes,
+        trained.card.final_return,
+        trained.card.mean_return_last5,
+        trained.card.wall_s,
+        a.out.display()
+    );
+    Ok(())
+}

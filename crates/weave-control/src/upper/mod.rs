@@ -1,0 +1,24 @@
+//! The upper level of the bi-level controller (the paper's section III): per-cell MPC weights set
+//! by a policy that watches the cell states of the weaving zone.
+//!
+//! - [`observation`]: the observation (cell states over the past D upper-level steps, normalised)
+//!   and the upper level's clock settings ([`UpperConfig`]).
+//! - [`weights`]: the action -> per-cell MPC weights mapping ([`CellWeights`]), one for training
+//!   and evaluation.
+//! - [`policy`]: the burn-free [`WeightPolicy`] trait (a trained PPO actor implements it in
+//!   `weave-rl`) and [`FixedWeights`] (the conventional weights).
+//! - [`bilevel`]: [`BiLevelController`], the MPC with the upper level on top.
+//!
+//! The observation lives here rather than in `weave-env` because the bi-level controller builds it
+//! at evaluation as the env does in training; `weave-env` adds the reward, the spaces and
+//! `reset`/`step`.
+
+pub mod bilevel;
+pub mod observation;
+pub mod policy;
+pub mod weights;
+
+pub use bilevel::BiLevelController;
+pub use observation::{CellHistory, UpperConfig, UpperConfigError, CELL_FEATURES, JAM_SPACING_M};
+pub use policy::{FixedWeights, WeightPolicy};
+pub use weights::{ActionError, CellWeights, WEIGHTS_PER_CELL, WEIGHT_NAMES, WEIGHT_RANGE_DECADES};

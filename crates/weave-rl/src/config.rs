@@ -1,0 +1,190 @@
+//! Settings of the PPO upper level, with their defaults and `validate()`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::RlError;
+
+/// Which cells a policy sees.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", tag = "scope")]
+pub enum Scope {
+    /// Bi-Level-G: one network sees the whole corridor and sets every cell.
+    Global,
+    /// Bi-Level-L: one network shared by all cells; for cell (lane l, index i) it sees cells
+    /// i - window ..= i + window of every lane (zeros beyond the zone ends) and sets that cell.
+    Local { window: usize },
+}
+
+impl Scope {
+    /// The controller name of the scope (`bilevel-g`, `bilevel-l`).
+    pub fn controller(&self) -> &'static str {
+        match self {
+            Scope::Global => "bilevel-g",
+            Scope::Local { .. } => "bilevel-l",
+        }
+    }
+
+    /// The scope of a controller name (Bi-Level-L with the default window).
+    pub fn of_controller(name: &str) -> Option<Self> {
+        match name {
+            "bilevel-g" => Some(Scope::Global),
+            "bilevel-l" => Some(Scope::Local { window: DEFAULT_WINDOW }),
+            _ => None,
+        }
+    }
+}
+
+/// Cells on each side of the own cell that Bi-Level-L sees (2: five cells of about 27 m per
+/// lane, 134 m of road, close to the 100 m sensing range of HLC-L's local coordination).
+pub const DEFAULT_WINDOW: usize = 2;
+
+/// Network sizes (the paper's: two conv layers, actor 128-512-384, critic 64-128-64).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NetConfig {
+    /// Channels of each of the two 3 x 3 conv layers over the cell x time grid (16).
+    pub conv_channels: usize,
+    /// Hidden widths of the actor (128, 512, 384).
+    pub actor_hidden: [usize; 3],
+    /// Hidden widths of the critic (64, 128, 64).
+    pub critic_hidden: [usize; 3],
+    /// Initial log standard deviation of the Gaussian policy (-1: std 0.37, a weight spread of
+    /// about 10^0.37 = 2.3 around the mean).
+    pub init_log_std: f64,
+}
+
+impl Default for NetConfig {
+    fn default() -> Self {
+        Self { conv_channels: 16, actor_hidden: [128, 512, 384], critic_hidden: [64, 128, 64], init_log_std: -1.0 }
+    }
+}
+
+/// PPO hyper-parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PpoConfig {
+    /// Adam learning rate of the actor (3e-4, the paper's).
+    pub actor_lr: f64,
+    /// Adam learning rate of the critic (3e-4, the paper's).
+    pub critic_lr: f64,
+    /// Discount factor gamma per upper-level step (0.99).
+    pub gamma: f64,
+    /// GAE lambda (0.95).
+    pub gae_lambda: f64,
+    /// Clip threshold kappa of the surrogate (0.2).
+    pub clip: f64,
+    /// Passes over a rollout per update (10).
+    pub update_epochs: usize,
+    /// Samples per minibatch (64).
+    pub minibatch: usize,
+    /// Weight of the entropy bonus in the actor loss (0).
+    pub entropy_coef: f64,
+    /// Largest gradient norm of each network per step (0.5).
+    pub max_grad_norm: f64,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            actor_lr: 3e-4,
+            critic_lr: 3e-4,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            clip: 0.2,
+            update_epochs: 10,
+            minibatch: 64,
+            entropy_coef: 0.0,
+            max_grad_norm: 0.5,
+        }
+    }
+}
+
+/// Settings of `weave train upper`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    pub scope: Scope,
+    /// Episodes, one PPO update after each (50, the paper's).
+    pub episodes: usize,
+    /// Seed of the initialisation, the episodes' simulation seeds and penetration rates, the
+    /// action noise and the minibatch order (1).
+    pub seed: u64,
+    /// CAV shares an episode draws from, uniformly (0.2, 0.4, 0.6, 0.8, 1.0).
+    pub penetrations: Vec<f64>,
+    pub ppo: PpoConfig,
+    pub nets: NetConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            scope: Scope::Global,
+            episodes: 50,
+            seed: 1,
+            penetrations: vec![0.2, 0.4, 0.6, 0.8, 1.0],
+            ppo: PpoConfig::default(),
+            nets: NetConfig::default(),
+        }
+    }
+}
+
+/// The simulation seed of episode `episode` of a run with seed `seed`: 100 + 1000 seed + episode,
+/// never one of the test seeds 1-5.
+pub fn episode_seed(seed: u64, episode: usize) -> u64 {
+    100 + 1000 * seed + episode as u64
+}
+
+impl TrainConfig {
+    /// Check the settings, naming the field of the first bad one.
+    pub fn validate(&self) -> Result<(), RlError> {
+        let bad = |field: &str, why: String| Err(RlError::Config { field: field.into(), why });
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if self.episodes == 0 {
+            return bad("episodes", "must be at least 1".into());
+        }
+        if self.penetrations.is_empty() || self.penetrations.iter().any(|p| !(0.0..=1.0).contains(p)) {
+            return bad(
+                "penetrations",
+                format!("{:?} must be a non-empty list of shares in [0, 1]", self.penetrations),
+            );
+        }
+        if let Scope::Local { window } = self.scope {
+            if window > 50 {
+                return bad("scope.window", format!("{window} must be at most 50"));
+            }
+        }
+        let p = &self.ppo;
+        for (f, v) in [
+            ("ppo.actor_lr", p.actor_lr),
+            ("ppo.critic_lr", p.critic_lr),
+            ("ppo.clip", p.clip),
+            ("ppo.max_grad_norm", p.max_grad_norm),
+        ] {
+            if !pos(v) {
+                return bad(f, format!("{v} must be positive"));
+            }
+        }
+        for (f, v) in [("ppo.gamma", p.gamma), ("ppo.gae_lambda", p.gae_lambda)] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(f, format!("{v} must be in [0, 1]"));
+            }
+        }
+        if !(p.entropy_coef.is_finite() && p.entropy_coef >= 0.0) {
+            return bad("ppo.entropy_coef", format!("{} must be non-negative", p.entropy_coef));
+        }
+        if p.update_epochs == 0 {
+            return bad("ppo.update_epochs", "must be at least 1".into());
+        }
+        if p.minibatch == 0 {
+            return bad("ppo.minibatch", "must be at least 1".into());
+        }
+        let n = &self.nets;
+        if n.conv_channels == 0 || n.actor_hidden.contains(&0) || n.critic_hidden.contains(&0) {
+            return bad("nets", "channel and layer widths must be at least 1".into());
+        }
+        if !n.init_log_std.is_finite() {
+            return bad("nets.init_log_std", "must be a finite number".into());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,34 @@
+//! Generalised advantage estimation (Schulman et al., 2016).
+//!
+//! For a rollout of T steps with rewards r_t, values V_t = V(s_t), episode ends d_t (1 when
+//! s_{t+1} is terminal) and the value V_T of the state after the last step:
+//!
+//!   delta_t = r_t + gamma (1 - d_t) V_{t+1} - V_t
+//!   A_t     = delta_t + gamma lambda (1 - d_t) A_{t+1},   A_T = 0
+//!   R_t     = A_t + V_t   (the critic's target)
+
+/// Advantages and returns of a rollout (`values` has T entries, `last_value` is V_T).
+pub fn gae(
+    rewards: &[f64],
+    values: &[f64],
+    dones: &[bool],
+    last_value: f64,
+    gamma: f64,
+    lambda: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let t = rewards.len();
+    assert_eq!(values.len(), t, "one value per step");
+    assert_eq!(dones.len(), t, "one done flag per step");
+    let mut adv = vec![0.0; t];
+    let mut next_adv = 0.0;
+    let mut next_value = last_value;
+    for k in (0..t).rev() {
+        let live = if dones[k] { 0.0 } else { 1.0 };
+        let delta = rewards[k] + gamma * live * next_value - values[k];
+        next_adv = delta + gamma * lambda * live * next_adv;
+        adv[k] = next_adv;
+        next_value = values[k];
+    }
+    let ret = adv.iter().zip(values).map(|(a, v)| a + v).collect();
+    (adv, ret)
+}

@@ -1,0 +1,29 @@
+//! # weave-rl: the upper-level PPO of the bi-level controller
+//!
+//! The paper's upper level (section III): a roadside agent that sets the MPC weights cell by cell,
+//! trained with PPO on [`weave_env::UpperEnv`].
+//!
+//! | module | holds |
+//! |---|---|
+//! | [`config`] | [`TrainConfig`], [`PpoConfig`], [`NetConfig`], [`Scope`] (Bi-Level-G / Bi-Level-L): every hyper-parameter with its default |
+//! | [`nets`] | actor (two conv layers, 128-512-384, Gaussian means, learned log-std) and critic (two conv layers, 64-128-64-1) |
+//! | [`agent`] | the observation layout, the local windows of Bi-Level-L, actor and critic together |
+//! | [`gae`] | generalised advantage estimation |
+//! | [`ppo`] | action sampling, the rollout, the clipped-surrogate update with an absolute-error critic |
+//! | [`train`] | the training loop with a checkpoint per episode and exact resume |
+//! | [`store`] | saving, loading and the card of a policy; [`PpoPolicy`], the trained actor as a [`weave_control::WeightPolicy`] |
+
+pub mod agent;
+pub mod config;
+pub mod error;
+pub mod gae;
+pub mod nets;
+pub mod ppo;
+pub mod store;
+pub mod train;
+
+pub use agent::{Agent, ObsLayout};
+pub use config::{episode_seed, NetConfig, PpoConfig, Scope, TrainConfig, DEFAULT_WINDOW};
+pub use error::RlError;
+pub use store::{PolicyCard, PpoPolicy};
+pub use train::{train, Environment, EpisodeLog, Progress, RunInfo, Trained, Transition};

@@ -1,0 +1,311 @@
+//! `weave train upper`: PPO on an [`Environment`], one update per episode, a checkpoint after
+//! every episode.
+//!
+//! Output folder: `policy.bpk` + `card.json` (the actor after the last finished episode),
+//! `train_log.csv` (one row per episode) and `checkpoint/` (`actor.bpk`, `critic.bpk`, the two
+//! Adam states and `state.json`). Starting again with the same folder and settings resumes after
+//! the last finished episode: every random choice of episode e (its simulation seed, its
+//! penetration rate, the action noise, the minibatch order) is drawn from generators seeded by
+//! (seed, e), so a resumed run repeats the uninterrupted one exactly.
+
+use std::path::Path;
+use std::time::Instant;
+
+use burn::optim::grad_clipping::GradientClippingConfig;
+use burn::optim::AdamConfig;
+use burn::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{to_vec, Agent, ObsLayout};
+use crate::config::{episode_seed, TrainConfig};
+use crate::error::RlError;
+use crate::gae::gae;
+use crate::ppo::{sample, update, values, Rollout, UpdateStats};
+use crate::store::{
+    actor_bytes, io, load_module, module_bytes, read, sha256_hex, write_atomic, PolicyCard, CARD, POLICY,
+};
+
+/// One transition of an environment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Transition {
+    pub observation: Vec<f32>,
+    pub reward: f64,
+    /// The reward's terms (speed, flow, miss).
+    pub terms: [f64; 3],
+    pub done: bool,
+}
+
+/// What PPO needs of an environment.
+pub trait Environment {
+    fn layout(&self) -> ObsLayout;
+    fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, RlError>;
+    fn step(&mut self, action: &[f32]) -> Result<Transition, RlError>;
+}
+
+impl Environment for weave_env::UpperEnv {
+    fn layout(&self) -> ObsLayout {
+        let lanes = self.cells() / usize::from(self.config().cells_per_lane);
+        ObsLayout {
+            lanes,
+            cells_per_lane: usize::from(self.config().cells_per_lane),
+            depth: self.config().upper.history,
+        }
+    }
+
+    fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, RlError> {
+        Ok(weave_env::UpperEnv::reset(self, seed, penetration)?)
+    }
+
+    fn step(&mut self, action: &[f32]) -> Result<Transition, RlError> {
+        let o = weave_env::UpperEnv::step(self, action)?;
+        Ok(Transition {
+            observation: o.observation,
+            reward: o.reward,
+            terms: [o.terms.speed, o.terms.flow, o.terms.miss],
+            done: o.done,
+        })
+    }
+}
+
+/// One row of `train_log.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeLog {
+    pub episode: usize,
+    pub sim_seed: u64,
+    pub penetration: f64,
+    pub steps: usize,
+    /// Undiscounted return and the sums of its terms over the episode.
+    pub episode_return: f64,
+    pub speed_term: f64,
+    pub flow_term: f64,
+    pub miss_term: f64,
+    pub actor_loss: f64,
+    pub critic_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clip_fraction: f64,
+    /// Wall time of the episode (rollout and update) [s].
+    pub wall_s: f64,
+}
+
+/// Where a run stands (checkpoint/state.json).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    pub config: TrainConfig,
+    pub layout: ObsLayout,
+    pub episodes_done: usize,
+    pub log: Vec<EpisodeLog>,
+}
+
+/// What the caller knows about the run, for the card.
+#[derive(Clone, Debug, Default)]
+pub struct RunInfo {
+    pub scenario: String,
+    pub predictor: String,
+    pub command: String,
+    pub env: serde_json::Value,
+}
+
+/// Progress within an episode, for a progress bar.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub episode: usize,
+    pub episodes: usize,
+    pub step: usize,
+    /// Return so far in the episode.
+    pub partial_return: f64,
+    /// Return of the last finished episode.
+    pub last_return: Option<f64>,
+}
+
+/// The outcome of [`train`].
+#[derive(Clone, Debug)]
+pub struct Trained {
+    pub card: PolicyCard,
+    pub log: Vec<EpisodeLog>,
+    pub resumed: bool,
+}
+
+fn rng_for(seed: u64, episode: usize, stream: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(stream * 1_000_003 + episode as u64);
+    r
+}
+
+fn optimiser(cfg: &TrainConfig) -> burn::optim::ModuleOptimizer {
+    AdamConfig::new().with_grad_clipping(Some(GradientClippingConfig::Norm(cfg.ppo.max_grad_norm as f32))).init()
+}
+
+/// Train on `env` into `out` (resuming from its checkpoint); `on_episode` sees every finished
+/// episode's log (after its checkpoint is written).
+pub fn train(
+    cfg: &TrainConfig,
+    env: &mut dyn Environment,
+    out: &Path,
+    info: &RunInfo,
+    mut progress: impl FnMut(Progress),
+    mut on_episode: impl FnMut(&[EpisodeLog]),
+) -> Result<Trained, RlError> {
+    cfg.validate()?;
+    let layout = env.layout();
+    let ck = out.join("checkpoint");
+    std::fs::create_dir_all(&ck).map_err(io(&ck))?;
+    let device = Device::flex().autodiff();
+    device.seed(cfg.seed);
+    let mut agent = Agent::new(cfg.scope, layout, &cfg.nets, &device);
+    let mut opt_a = optimiser(cfg);
+    let mut opt_c = optimiser(cfg);
+    let state_path = ck.join("state.json");
+    let resumed = state_path.exists();
+    let mut st = TrainState { config: cfg.clone(), layout, episodes_done: 0, log: Vec::new() };
+    if resumed {
+        let saved: TrainState = serde_json::from_slice(&read(&state_path)?)
+            .map_err(|e| RlError::Format { path: state_path.clone(), why: e.to_string() })?;
+        if saved.config != *cfg || saved.layout != layout {
+            return Err(RlError::Config {
+                field: "out".into(),
+                why: format!("{} holds a checkpoint of other settings; use another folder", out.display()),
+            });
+        }
+        st = saved;
+        agent.actor = load_module(agent.actor, read(&ck.join("actor.bpk"))?, &ck.join("actor.bpk"))?;
+        agent.critic = load_module(agent.critic, read(&ck.join("critic.bpk"))?, &ck.join("critic.bpk"))?;
+        for (opt, name) in [(&mut opt_a, "actor_optim.bpk"), (&mut opt_c, "critic_optim.bpk")] {
+            let p = ck.join(name);
+            let loaded = std::mem::replace(opt, optimiser(cfg))
+                .load(&p)
+                .map_err(|e| RlError::Format { path: p.clone(), why: format!("{e:?}") })?;
+            *opt = loaded;
+        }
+    }
+    while st.episodes_done < cfg.episodes {
+        let e = st.episodes_done;
+        let start = Instant::now();
+        let sim_seed = episode_seed(cfg.seed, e);
+        let penetration = cfg.penetrations[rng_for(cfg.seed, e, 1).random_range(0..cfg.penetrations.len())];
+        let mut noise = rng_for(cfg.seed, e, 2);
+        let mut roll = Rollout::default();
+        let mut obs = env.reset(sim_seed, penetration)?;
+        let log_std = to_vec(agent.log_std(&agent.actor));
+        let mut ret = 0.0;
+        loop {
+            let mean = to_vec(agent.means(&agent.actor, &[&obs], &device));
+            let (action, logp) = sample(&mean, &log_std, &mut noise);
+            let tr = env.step(&action)?;
+            ret += tr.reward;
+            roll.obs.push(std::mem::replace(&mut obs, tr.observation));
+            roll.actions.push(action);
+            roll.log_probs.push(logp);
+            roll.rewards.push(tr.reward);
+            roll.dones.push(tr.done);
+            roll.terms.push(tr.terms);
+            progress(Progress {
+                episode: e,
+                episodes: cfg.episodes,
+                step: roll.rewards.len(),
+                partial_return: ret,
+                last_return: st.log.last().map(|l| l.episode_return),
+            });
+            if tr.done {
+                break;
+            }
+        }
+        let v = values(&agent, &roll.obs, &device);
+        let (adv, rets) = gae(&roll.rewards, &v, &roll.dones, 0.0, cfg.ppo.gamma, cfg.ppo.gae_lambda);
+        let stats: UpdateStats = update(
+            &mut agent,
+            &mut opt_a,
+            &mut opt_c,
+            &roll,
+            &adv,
+            &rets,
+            &cfg.ppo,
+            &mut rng_for(cfg.seed, e, 3),
+            &device,
+        );
+        let sum = |j: usize| roll.terms.iter().map(|t| t[j]).sum::<f64>();
+        st.log.push(EpisodeLog {
+            episode: e,
+            sim_seed,
+            penetration,
+            steps: roll.rewards.len(),
+            episode_return: ret,
+            speed_term: sum(0),
+            flow_term: sum(1),
+            miss_term: sum(2),
+            actor_loss: stats.actor_loss,
+            critic_loss: stats.critic_loss,
+            entropy: stats.entropy,
+            approx_kl: stats.approx_kl,
+            clip_fraction: stats.clip_fraction,
+            wall_s: start.elapsed().as_secs_f64(),
+        });
+        st.episodes_done += 1;
+        write_policy(out, cfg, &st, &agent, info)?;
+        checkpoint(&ck, &agent, &opt_a, &opt_c, &st)?;
+        on_episode(&st.log);
+    }
+    let card = write_policy(out, cfg, &st, &agent, info)?;
+    Ok(Trained { card, log: st.log, resumed })
+}
+
+fn checkpoint(
+    ck: &Path,
+    agent: &Agent,
+    opt_a: &burn::optim::ModuleOptimizer,
+    opt_c: &burn::optim::ModuleOptimizer,
+    st: &TrainState,
+) -> Result<(), RlError> {
+    let p = ck.join("actor.bpk");
+    write_atomic(&p, &module_bytes(&agent.actor, &p)?)?;
+    let p = ck.join("critic.bpk");
+    write_atomic(&p, &module_bytes(&agent.critic, &p)?)?;
+    for (opt, name) in [(opt_a, "actor_optim.bpk"), (opt_c, "critic_optim.bpk")] {
+        let p = ck.join(name);
+        let bytes = opt.into_bytes().map_err(|e| RlError::Format { path: p.clone(), why: format!("{e:?}") })?;
+        write_atomic(&p, &bytes)?;
+    }
+    // state.json last: a run interrupted before it resumes from the previous episode.
+    write_atomic(&ck.join("state.json"), &serde_json::to_vec_pretty(st).expect("state serialises"))
+}
+
+fn write_policy(
+    out: &Path,
+    cfg: &TrainConfig,
+    st: &TrainState,
+    agent: &Agent,
+    info: &RunInfo,
+) -> Result<PolicyCard, RlError> {
+    let wp = out.join(POLICY);
+    let bytes = actor_bytes(&agent.actor, &wp)?;
+    write_atomic(&wp, &bytes)?;
+    let returns: Vec<f64> = st.log.iter().map(|l| l.episode_return).collect();
+    let last5 = &returns[returns.len().saturating_sub(5)..];
+    let card = PolicyCard {
+        controller: cfg.scope.controller().into(),
+        scope: cfg.scope,
+        layout: st.layout,
+        nets: cfg.nets.clone(),
+        training: cfg.clone(),
+        env: info.env.clone(),
+        scenario: info.scenario.clone(),
+        predictor: info.predictor.clone(),
+        command: info.command.clone(),
+        episodes: st.episodes_done,
+        final_return: returns.last().copied().unwrap_or(f64::NAN),
+        mean_return_last5: if last5.is_empty() { f64::NAN } else { last5.iter().sum::<f64>() / last5.len() as f64 },
+        wall_s: st.log.iter().map(|l| l.wall_s).sum(),
+        sha256: sha256_hex(&bytes),
+    };
+    write_atomic(&out.join(CARD), &serde_json::to_vec_pretty(&card).expect("card serialises"))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for row in &st.log {
+        w.serialize(row).map_err(|e| RlError::Format { path: out.join("train_log.csv"), why: e.to_string() })?;
+    }
+    let csv_bytes =
+        w.into_inner().map_err(|e| RlError::Format { path: out.join("train_log.csv"), why: e.to_string() })?;
+    write_atomic(&out.join("train_log.csv"), &csv_bytes)?;
+    Ok(card)
+}
