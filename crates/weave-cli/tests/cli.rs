@@ -282,3 +282,81 @@ fn the_learned_predictor_refuses_a_scenario_step_it_was_not_trained_for() {
     assert!(run("cv").status.success());
     std::fs::remove_dir_all(&base).ok();
 }
+
+#[test]
+fn train_upper_quick_writes_a_policy_that_simulate_runs() {
+    let dir = std::env::temp_dir().join(format!("weave-cli-upper-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let pol = dir.join("policy");
+    let o = weave()
+        .args(["train", "upper", "--controller", "bilevel-l", "--quick", "--predictor", "cv", "--quiet", "--out"])
+        .arg(&pol)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("episode 2: penetration"), "{text}");
+    for f in ["policy.bpk", "card.json", "train_log.csv", "training.png", "checkpoint/state.json"] {
+        assert!(pol.join(f).exists(), "{f} missing");
+    }
+    let card: serde_json::Value = serde_json::from_slice(&std::fs::read(pol.join("card.json")).unwrap()).unwrap();
+    assert_eq!(card["controller"], "bilevel-l");
+    assert_eq!(card["episodes"], 2);
+    assert_eq!(std::fs::read_to_string(pol.join("train_log.csv")).unwrap().lines().count(), 3);
+    // Run again with more episodes: it resumes after the two finished ones.
+    let o = weave()
+        .args([
+            "train",
+            "upper",
+            "--controller",
+            "bilevel-l",
+            "--quick",
+            "--episodes",
+            "3",
+            "--predictor",
+            "cv",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&pol)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && text.contains("resumed") && text.contains("episode 3:") && !text.contains("episode 1:"),
+        "{text}"
+    );
+
+    let run = dir.join("run");
+    let st = weave()
+        .args(["simulate", "--scenario", "scenarios/basel_peak.toml", "--controller", "bilevel-l", "--predictor", "cv"])
+        .args(["--duration", "10", "--penetration", "0.6", "--quiet", "--policy"])
+        .arg(&pol)
+        .arg("--out")
+        .arg(&run)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["controller"], "bilevel-l");
+    assert_eq!(m["upper_steps"], 10.0);
+    assert!(m["upper_mean_weight_exit_y"].as_f64().unwrap() > 0.0);
+
+    // A policy of the other controller, and a folder without one, are clear errors.
+    let o = weave()
+        .args(["simulate", "--controller", "bilevel-g", "--predictor", "cv", "--policy"])
+        .arg(&pol)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("holds a `bilevel-l` policy"), "{err}");
+    let o = weave()
+        .args(["simulate", "--controller", "bilevel-g", "--predictor", "cv", "--policy"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("weave train upper"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -163,13 +163,16 @@ pub fn train(
     if resumed {
         let saved: TrainState = serde_json::from_slice(&read(&state_path)?)
             .map_err(|e| RlError::Format { path: state_path.clone(), why: e.to_string() })?;
-        if saved.config != *cfg || saved.layout != layout {
+        // The episode count may grow (train on after a finished run); every other setting must
+        // be the checkpoint's.
+        let same = TrainConfig { episodes: cfg.episodes, ..saved.config.clone() } == *cfg;
+        if !same || saved.layout != layout {
             return Err(RlError::Config {
                 field: "out".into(),
                 why: format!("{} holds a checkpoint of other settings; use another folder", out.display()),
             });
         }
-        st = saved;
+        st = TrainState { config: cfg.clone(), ..saved };
         agent.actor = load_module(agent.actor, read(&ck.join("actor.bpk"))?, &ck.join("actor.bpk"))?;
         agent.critic = load_module(agent.critic, read(&ck.join("critic.bpk"))?, &ck.join("critic.bpk"))?;
         for (opt, name) in [(&mut opt_a, "actor_optim.bpk"), (&mut opt_c, "critic_optim.bpk")] {

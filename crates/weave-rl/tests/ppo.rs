@@ -1,0 +1,145 @@
+//! PPO: GAE against hand-computed values, learning on a toy env, determinism, resume, save/load.
+
+mod common;
+
+use std::path::Path;
+
+use common::{probe_actions, small_layout, toy_config, Toy};
+use weave_control::WeightPolicy;
+use weave_rl::gae::gae;
+use weave_rl::{train, PpoPolicy, RunInfo, Scope};
+
+fn run(cfg: &weave_rl::TrainConfig, out: &Path, steps: usize) -> weave_rl::Trained {
+    let _guard = common::SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    let mut env = Toy::new(small_layout(), steps);
+    train(cfg, &mut env, out, &RunInfo::default(), |_| {}, |_| {}).expect("training runs")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("weave-rl-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).expect("file exists")
+}
+
+#[test]
+fn gae_matches_hand_computed_values() {
+    // gamma 0.9, lambda 0.8; the episode ends after the third step, a new one runs two steps.
+    let r = [1.0, 2.0, 3.0, 1.0, 0.0];
+    let v = [0.5, 1.0, 1.5, 2.0, 1.0];
+    let d = [false, false, true, false, false];
+    let (adv, ret) = gae(&r, &v, &d, 4.0, 0.9, 0.8);
+    // Backwards: step 4: delta = 0 + 0.9 * 4 - 1 = 2.6, A = 2.6.
+    // step 3: delta = 1 + 0.9 * 1 - 2 = -0.1, A = -0.1 + 0.72 * 2.6 = 1.772.
+    // step 2 (terminal): delta = 3 - 1.5 = 1.5, A = 1.5.
+    // step 1: delta = 2 + 0.9 * 1.5 - 1 = 2.35, A = 2.35 + 0.72 * 1.5 = 3.43.
+    // step 0: delta = 1 + 0.9 * 1 - 0.5 = 1.4, A = 1.4 + 0.72 * 3.43 = 3.8696.
+    let want = [3.8696, 3.43, 1.5, 1.772, 2.6];
+    for (a, w) in adv.iter().zip(want) {
+        assert!((a - w).abs() < 1e-12, "{adv:?} vs {want:?}");
+    }
+    for k in 0..5 {
+        assert!((ret[k] - (want[k] + v[k])).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn ppo_learns_the_toy_target_within_a_minute() {
+    for scope in [Scope::Global, Scope::Local { window: 1 }] {
+        let out = tmp(&format!("learn-{}", scope.controller()));
+        let t = run(&toy_config(scope, 25, 7), &out, 64);
+        let ret: Vec<f64> = t.log.iter().map(|l| l.episode_return).collect();
+        let first = ret[..3].iter().sum::<f64>() / 3.0;
+        let last = ret[ret.len() - 3..].iter().sum::<f64>() / 3.0;
+        // The untrained policy's mean is 0: a squared error of about 0.25 + 0.37^2 per step.
+        assert!(first < -20.0, "{scope:?}: first returns {first}");
+        assert!(last > 0.5 * first, "{scope:?}: the return must at least halve its gap: {first} -> {last} ({ret:?})");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_policy_and_another_seed_another() {
+    let (a, b, c) = (tmp("seed-a"), tmp("seed-b"), tmp("seed-c"));
+    run(&toy_config(Scope::Global, 2, 3), &a, 16);
+    run(&toy_config(Scope::Global, 2, 3), &b, 16);
+    run(&toy_config(Scope::Global, 2, 4), &c, 16);
+    assert_eq!(probe_actions(&a), probe_actions(&b));
+    assert_ne!(probe_actions(&a), probe_actions(&c));
+    for d in [a, b, c] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn an_interrupted_run_resumes_to_the_same_policy() {
+    let (whole, split) = (tmp("whole"), tmp("split"));
+    let cfg = toy_config(Scope::Local { window: 1 }, 4, 5);
+    let t_whole = run(&cfg, &whole, 16);
+    let first = run(&toy_config(Scope::Local { window: 1 }, 2, 5), &split, 16);
+    assert!(!first.resumed);
+    let t_split = run(&cfg, &split, 16);
+    assert!(t_split.resumed);
+    let strip = |t: &weave_rl::Trained| -> Vec<_> {
+        t.log.iter().map(|l| weave_rl::EpisodeLog { wall_s: 0.0, ..l.clone() }).collect()
+    };
+    assert_eq!(strip(&t_whole), strip(&t_split));
+    assert_eq!(probe_actions(&whole), probe_actions(&split));
+    // A checkpoint of other settings is refused, naming the folder.
+    let mut other = cfg.clone();
+    other.ppo.clip = 0.3;
+    let mut env = Toy::new(small_layout(), 16);
+    let err = train(&other, &mut env, &split, &RunInfo::default(), |_| {}, |_| {}).unwrap_err().to_string();
+    assert!(err.starts_with("out:"), "{err}");
+    for d in [whole, split] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_saved_policy_loads_to_the_same_actions_and_a_tampered_one_is_refused() {
+    let out = tmp("save");
+    run(&toy_config(Scope::Global, 3, 9), &out, 16);
+    let mut p1 = PpoPolicy::load(&out).expect("loads");
+    let copy = tmp("save-copy");
+    std::fs::create_dir_all(&copy).unwrap();
+    for f in ["policy.bpk", "card.json"] {
+        std::fs::copy(out.join(f), copy.join(f)).unwrap();
+    }
+    let mut p2 = PpoPolicy::load(&copy).expect("the copy loads");
+    let obs: Vec<f32> = (0..small_layout().obs_len()).map(|i| (i as f32 * 0.37).fract()).collect();
+    let a1 = p1.act(&obs);
+    assert_eq!(a1.len(), small_layout().action_len());
+    assert!(a1.iter().any(|&a| a != 0.0), "trained means are not all zero");
+    assert_eq!(a1, p2.act(&obs));
+    // A wrong-sized observation gives no action rather than a panic.
+    assert!(p1.act(&obs[1..]).is_empty());
+    let mut bytes = read(&copy.join("policy.bpk"));
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x55;
+    std::fs::write(copy.join("policy.bpk"), bytes).unwrap();
+    let err = PpoPolicy::load(&copy).err().expect("tampered weights are refused").to_string();
+    assert!(err.contains("sha256"), "{err}");
+    for d in [out, copy] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn bad_training_settings_name_the_field() {
+    let mut cfg = toy_config(Scope::Global, 1, 1);
+    cfg.penetrations = vec![1.5];
+    assert!(cfg.validate().unwrap_err().to_string().starts_with("penetrations:"));
+    let mut cfg = toy_config(Scope::Global, 1, 1);
+    cfg.ppo.gamma = 1.5;
+    assert!(cfg.validate().unwrap_err().to_string().starts_with("ppo.gamma:"));
+    let mut cfg = toy_config(Scope::Global, 0, 1);
+    cfg.episodes = 0;
+    assert!(cfg.validate().unwrap_err().to_string().starts_with("episodes:"));
+    let text = "episodes = 3\nbogus = 1\n";
+    let err = toml::from_str::<weave_rl::TrainConfig>(text).unwrap_err().to_string();
+    assert!(err.contains("bogus"), "{err}");
+}
