@@ -8,9 +8,11 @@
 //! | `hdm` | [`Hdm`]: CAVs drive like human drivers (IDM + MOBIL) |
 //! | `hlc-l` | [`HlcController`]: CAVs follow by IDM and change lanes by harmonious lane changing with fixed parameters |
 //! | `mpc` | [`MpcController`]: every CAV runs the lower-level MPC with the conventional weights, in the paper's formulation or ours ([`MpcVariant`]) |
+//! | `bilevel-g`, `bilevel-l` | [`BiLevelController`]: the MPC with per-cell weights from a [`WeightPolicy`] ([`upper`]; built by `weave_experiments::setup::bilevel` with a trained policy) |
 //!
 //! It also holds the [`TrajectoryPredictor`] interface of the MPC with its burn-free
-//! constant-velocity implementation.
+//! constant-velocity implementation, and the upper level's burn-free parts ([`upper`]): the
+//! observation, the action -> weights mapping [`CellWeights`] and the [`WeightPolicy`] trait.
 
 pub mod hdm;
 pub mod hlc;
@@ -64,9 +66,13 @@ pub fn build_from(
             settings.hlc.validate().map_err(|e| e.to_string())?;
             Ok(Box::new(HlcController::new(settings.hlc)))
         }
-        "hlc-g" | "bi-level-l" | "bi-level-g" => Err(format!(
-            "controller `{name}` needs a trained upper-level PPO policy, which is not built yet; known: {}",
+        "hlc-g" => Err(format!(
+            "controller `hlc-g` needs the upper-level PPO over the HLC parameters, which is not built yet; known: {}",
             CONTROLLERS.join(", ")
+        )),
+        "bilevel-g" | "bilevel-l" | "bi-level-g" | "bi-level-l" => Err(format!(
+            "controller `{name}` needs a trained policy: build it with `weave_experiments::setup::bilevel` \
+             (`weave simulate --controller bilevel-g --policy DIR`)"
         )),
         "mpc" => {
             settings.mpc.validate().map_err(|e| e.to_string())?;

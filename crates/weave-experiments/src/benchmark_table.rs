@@ -235,7 +235,7 @@ fn markdown(e: &ExperimentSpec, rows: &[Row], base_speed: Option<f64>, base_flow
         .collect();
     if !not_built.is_empty() {
         let _ =
-            writeln!(md, "\nNot built: {} (they need the upper-level PPO and a trained policy).", not_built.join(", "));
+            writeln!(md, "\nNot built: {} (HLC-G needs the upper-level PPO over the HLC parameters; the bi-level benchmarks need a shipped policy in models/).", not_built.join(", "));
     }
     md.push_str("\nThe paper's ordering (HDM < HLC-L < HLC-G < MPC < Bi-Level-L < Bi-Level-G), among the benchmarks that ran:\n\n");
     md.push_str("| penetration | speed | exit flow |\n|---|---|---|\n");

@@ -27,7 +27,7 @@ impl Benchmark {
     pub const ALL: [Benchmark; 6] =
         [Benchmark::Hdm, Benchmark::HlcL, Benchmark::HlcG, Benchmark::Mpc, Benchmark::BiLevelL, Benchmark::BiLevelG];
 
-    /// The controller name of `weave simulate --controller`.
+    /// The name in experiment files and run folders.
     pub fn name(self) -> &'static str {
         match self {
             Benchmark::Hdm => "hdm",
@@ -37,6 +37,21 @@ impl Benchmark {
             Benchmark::BiLevelL => "bi-level-l",
             Benchmark::BiLevelG => "bi-level-g",
         }
+    }
+
+    /// The controller name of `weave simulate --controller` (the bi-level benchmarks are
+    /// `bilevel-l` and `bilevel-g` there).
+    pub fn controller(self) -> &'static str {
+        match self {
+            Benchmark::BiLevelL => "bilevel-l",
+            Benchmark::BiLevelG => "bilevel-g",
+            other => other.name(),
+        }
+    }
+
+    /// Whether the benchmark runs the MPC as its lower level (and so needs the HV predictor).
+    pub fn uses_mpc(self) -> bool {
+        matches!(self, Benchmark::Mpc | Benchmark::BiLevelL | Benchmark::BiLevelG)
     }
 
     /// The label of the paper's table.
@@ -62,8 +77,14 @@ impl Benchmark {
     pub fn not_built(self) -> Option<&'static str> {
         match self {
             Benchmark::Hdm | Benchmark::HlcL | Benchmark::Mpc => None,
-            Benchmark::HlcG | Benchmark::BiLevelL | Benchmark::BiLevelG => {
-                Some("needs the upper-level PPO and a trained policy (not built yet)")
+            Benchmark::HlcG => Some("needs the upper-level PPO over the HLC parameters (not built yet)"),
+            Benchmark::BiLevelL | Benchmark::BiLevelG => {
+                let dir = crate::setup::shipped_policy_dir(self.controller());
+                if dir.join("card.json").exists() {
+                    None
+                } else {
+                    Some("needs a trained policy in models/ (`weave train upper`; none shipped yet)")
+                }
             }
         }
     }

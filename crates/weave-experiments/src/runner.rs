@@ -122,12 +122,18 @@ impl Runner {
     fn make(&self, r: &RunSpec) -> Result<()> {
         let fail = |why: String| ExperimentError::Run { run: r.key(), why };
         let spec = setup::apply(setup::scenario(&r.scenario)?, &r.overrides)?;
-        let predictor: Box<dyn weave_control::TrajectoryPredictor> = if r.benchmark.name() == "mpc" {
+        let predictor: Box<dyn weave_control::TrajectoryPredictor> = if r.benchmark.uses_mpc() {
             setup::predictor(&self.predictor, None)?
         } else {
             Box::new(weave_control::ConstantVelocity)
         };
-        let mut controller = setup::controller(r.benchmark.name(), &r.settings, predictor, &spec)?;
+        let name = r.benchmark.controller();
+        let (mut controller, spec) = if setup::BILEVEL_CONTROLLERS.contains(&name) {
+            // The shipped policy with the lower level it was trained on.
+            setup::bilevel(name, Some(r.settings.mpc.solver), predictor, spec, None)?
+        } else {
+            (setup::controller(name, &r.settings, predictor, &spec)?, spec)
+        };
         let dir = self.run_dir(r);
         let tmp = partial_dir(&dir);
         let _ = std::fs::remove_dir_all(&tmp);
