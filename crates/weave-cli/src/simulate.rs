@@ -14,10 +14,10 @@ pub struct SimulateArgs {
     /// Scenario TOML file (default: the built-in Basel scenario).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Controller of the CAVs (hdm, hlc-l, mpc, bilevel-g, bilevel-l).
+    /// Controller of the CAVs (hdm, hlc-l, hlc-g, mpc, bilevel-g, bilevel-l).
     #[arg(long, default_value = "hdm")]
     pub controller: String,
-    /// Policy folder of `--controller bilevel-g|bilevel-l` (from `weave train upper`; default
+    /// Policy folder of `--controller bilevel-g|bilevel-l|hlc-g` (from `weave train upper`; default
     /// the shipped models/<controller>).
     #[arg(long)]
     pub policy: Option<PathBuf>,
@@ -112,11 +112,12 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     let spec = load_scenario(a.scenario.as_ref(), a.penetration, a.duration)?;
     // The predictor only matters to the MPC; the other controllers need no model file.
     let bilevel = weave_experiments::setup::BILEVEL_CONTROLLERS.contains(&a.controller.as_str());
-    let predictor: Box<dyn weave_control::TrajectoryPredictor> = if a.controller == "mpc" || bilevel {
-        weave_experiments::setup::predictor(&a.predictor, a.predictor_model.as_deref())?
-    } else {
-        Box::new(weave_control::ConstantVelocity)
-    };
+    let predictor: Box<dyn weave_control::TrajectoryPredictor> =
+        if a.controller == "mpc" || (bilevel && a.controller != "hlc-g") {
+            weave_experiments::setup::predictor(&a.predictor, a.predictor_model.as_deref())?
+        } else {
+            Box::new(weave_control::ConstantVelocity)
+        };
     let mut mpc = match &a.mpc_config {
         Some(p) => load_mpc_config(p)?,
         None => weave_control::MpcSettings::default(),

@@ -9,7 +9,8 @@ use weave_rl::{Scope, TrainConfig};
 
 #[derive(Args, Debug)]
 pub struct TrainUpperArgs {
-    /// Bi-level controller to train: bilevel-g (global view) or bilevel-l (local window).
+    /// Controller to train: bilevel-g (MPC weights, global view), bilevel-l (MPC weights, local
+    /// window) or hlc-g (HLC parameters, global view).
     #[arg(long)]
     pub controller: String,
     /// Episodes (one PPO update after each).
@@ -74,7 +75,7 @@ fn training_chart(out: &Path, log: &[weave_rl::EpisodeLog]) -> Result<()> {
 
 pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
     let Some(mut scope) = Scope::of_controller(&a.controller) else {
-        bail!("--controller must be bilevel-g or bilevel-l, not `{}`", a.controller);
+        bail!("--controller must be bilevel-g, bilevel-l or hlc-g, not `{}`", a.controller);
     };
     if let (Scope::Local { window }, Some(w)) = (&mut scope, a.window) {
         *window = w;
@@ -88,6 +89,9 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
         Some(p) => read_toml(p)?,
         None => EnvConfig::default(),
     };
+    if a.controller == "hlc-g" {
+        env_cfg.lower = weave_env::LowerKind::Hlc;
+    }
     let mut spec = weave_experiments::setup::scenario(&a.scenario)?;
     if a.quick {
         spec.warmup_s = 10.0;
@@ -114,6 +118,7 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
     let scenario_name = spec.name.clone();
     let mut env = UpperEnv::new(spec, env_cfg, factory).context("environment settings")?;
     let info = weave_rl::RunInfo {
+        controller: a.controller.clone(),
         scenario: scenario_name,
         predictor: a.predictor.clone(),
         command: std::env::args().collect::<Vec<_>>().join(" "),

@@ -66,13 +66,9 @@ pub fn build_from(
             settings.hlc.validate().map_err(|e| e.to_string())?;
             Ok(Box::new(HlcController::new(settings.hlc)))
         }
-        "hlc-g" => Err(format!(
-            "controller `hlc-g` needs the upper-level PPO over the HLC parameters, which is not built yet; known: {}",
-            CONTROLLERS.join(", ")
-        )),
-        "bilevel-g" | "bilevel-l" | "bi-level-g" | "bi-level-l" => Err(format!(
+        "hlc-g" | "bilevel-g" | "bilevel-l" | "bi-level-g" | "bi-level-l" => Err(format!(
             "controller `{name}` needs a trained policy: build it with `weave_experiments::setup::bilevel` \
-             (`weave simulate --controller bilevel-g --policy DIR`)"
+             (`weave simulate --controller {name} --policy DIR`), not built yet here"
         )),
         "mpc" => {
             settings.mpc.validate().map_err(|e| e.to_string())?;

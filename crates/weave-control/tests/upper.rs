@@ -127,3 +127,69 @@ fn the_conventional_policy_drives_exactly_like_the_mpc_and_another_policy_differ
     let vel = stats.iter().find(|(n, _)| n == "upper_mean_weight_vel").unwrap().1;
     assert!((vel - 5.0).abs() < 1e-9, "{vel}");
 }
+
+#[test]
+fn the_hlc_action_maps_to_parameters_around_hlc_l() {
+    use weave_control::upper::CellHlcParams;
+    let base = weave_control::HlcParams::default();
+    let a = [0.0, 0.0, 0.0, 1.0, -1.0, 1.0, -3.0, 0.5, -1.0];
+    let p = CellHlcParams::from_action(&a, 3, base).unwrap();
+    assert_eq!(p.cell(0), base);
+    let close = |x: f64, y: f64| (x - y).abs() < 1e-9 * y.abs().max(1.0);
+    let c1 = p.cell(1);
+    assert!(
+        close(c1.harmony_weight, 10.0)
+            && close(c1.threshold, 0.015)
+            && close(c1.urgency_distance_m, 400.0 * 10f64.sqrt())
+    );
+    let c2 = p.cell(2);
+    assert!(close(c2.harmony_weight, 0.1) && close(c2.threshold, 0.15 * 10f64.powf(0.5)));
+    assert!(close(c2.urgency_distance_m, 400.0 / 10f64.sqrt()));
+    let e = CellHlcParams::from_action(&a[..8], 3, base).unwrap_err().to_string();
+    assert!(e.starts_with("action: 8 numbers, expected 9 (3 per cell for 3 cells)"), "{e}");
+}
+
+/// A policy that returns the same action every time (3 per cell for HLC).
+struct Constant(Vec<f32>);
+
+impl WeightPolicy for Constant {
+    fn name(&self) -> &str {
+        "constant"
+    }
+    fn act(&mut self, _obs: &[f32]) -> Vec<f32> {
+        self.0.clone()
+    }
+}
+
+#[test]
+fn hlc_g_with_the_action_0_drives_exactly_like_hlc_l_and_another_action_differs() {
+    use weave_control::{HlcConfig, HlcController};
+    // Long enough for CAVs to drive through the zone (HLC runs are cheap).
+    let mut spec = short_run(0.6);
+    spec.warmup_s = 60.0;
+    spec.duration_s = 60.0;
+    let (plain, _) = digest(&spec, &mut HlcController::new(HlcConfig::default()));
+    let mut zero = BiLevelController::new(
+        "hlc-g",
+        HlcController::new(HlcConfig::default()),
+        UpperConfig::default(),
+        Some(Box::new(Constant(vec![0.0; 180]))),
+    )
+    .unwrap();
+    let (same, stats) = digest(&spec, &mut zero);
+    assert_eq!(plain, same);
+    let get = |k: &str| stats.iter().find(|(n, _)| n == k).map(|(_, v)| *v).unwrap();
+    assert_eq!(get("upper_steps"), 60.0);
+    assert!((get("upper_mean_param_threshold") - 0.15).abs() < 1e-12);
+    // A longer urgency distance everywhere: weaving CAVs feel urgent (and slow down) earlier.
+    let a: Vec<f32> = (0..180).map(|k| if k % 3 == 2 { 1.0 } else { 0.0 }).collect();
+    let mut low = BiLevelController::new(
+        "hlc-g",
+        HlcController::new(HlcConfig::default()),
+        UpperConfig::default(),
+        Some(Box::new(Constant(a))),
+    )
+    .unwrap();
+    let (other, _) = digest(&spec, &mut low);
+    assert_ne!(plain, other);
+}

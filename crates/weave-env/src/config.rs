@@ -1,7 +1,7 @@
 //! Settings of the upper-level environment, with their defaults, and its errors.
 
 use serde::{Deserialize, Serialize};
-use weave_control::{MpcSettings, UpperConfig};
+use weave_control::{HlcConfig, MpcSettings, UpperConfig};
 
 /// Weights and scale of the reward (the paper's: 1, 1, -2 and 1,800 veh/(lane h)).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -24,6 +24,27 @@ impl Default for RewardConfig {
     }
 }
 
+/// The lower level the upper level steers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LowerKind {
+    /// The MPC (Bi-Level-G, Bi-Level-L): five weights per cell.
+    #[default]
+    Mpc,
+    /// Harmonious lane changing (HLC-G): three decision parameters per cell.
+    Hlc,
+}
+
+impl LowerKind {
+    /// Action components per cell.
+    pub fn per_cell(self) -> usize {
+        match self {
+            LowerKind::Mpc => weave_control::upper::WEIGHTS_PER_CELL,
+            LowerKind::Hlc => weave_control::upper::HLC_PARAMS_PER_CELL,
+        }
+    }
+}
+
 /// Settings of [`crate::UpperEnv`], with their defaults.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -34,8 +55,12 @@ pub struct EnvConfig {
     /// The upper level's period and history depth D.
     pub upper: UpperConfig,
     pub reward: RewardConfig,
-    /// The lower level (the `weave` variant with the conventional weights by default).
+    /// The lower level: `mpc` (default) or `hlc`.
+    pub lower: LowerKind,
+    /// The MPC lower level (the `weave` variant with the conventional weights by default).
     pub mpc: MpcSettings,
+    /// The HLC lower level (HLC-L's settings by default).
+    pub hlc: HlcConfig,
 }
 
 impl Default for EnvConfig {
@@ -44,7 +69,9 @@ impl Default for EnvConfig {
             cells_per_lane: 20,
             upper: UpperConfig::default(),
             reward: RewardConfig::default(),
+            lower: LowerKind::Mpc,
             mpc: MpcSettings::default(),
+            hlc: HlcConfig::default(),
         }
     }
 }
@@ -85,6 +112,7 @@ impl EnvConfig {
         if !(r.q_max_veh_per_lane_h.is_finite() && r.q_max_veh_per_lane_h > 0.0) {
             return bad("reward.q_max_veh_per_lane_h", format!("{} must be positive", r.q_max_veh_per_lane_h));
         }
+        self.hlc.validate().map_err(|e| EnvError::Config { field: "hlc".into(), why: e.to_string() })?;
         self.mpc.validate().map_err(|e| EnvError::Config { field: "mpc".into(), why: e.to_string() })
     }
 }

@@ -1,4 +1,5 @@
-//! [`UpperEnv`]: reset and step of the upper level over a simulation with the MPC.
+//! [`UpperEnv`]: reset and step of the upper level over a simulation with the MPC (or, for
+//! HLC-G, harmonious lane changing).
 //!
 //! `reset` builds a new run of the scenario (the seed fixes demand, drivers and fleet) and drives
 //! it through its warm-up with the conventional weights; the warm-up depends on the seed, and the
@@ -7,10 +8,11 @@
 //! The first upper-level instant is the end of the warm-up (t = 0); an episode ends with the
 //! scenario's measured duration (600 steps of 1 s for the 10-minute peak).
 
-use weave_control::{BiLevelController, MpcController, TrajectoryPredictor};
+use weave_control::upper::LowerLevel;
+use weave_control::{BiLevelController, HlcController, MpcController, TrajectoryPredictor};
 use weave_sim::{Controller, ScenarioSpec, Simulation};
 
-use crate::config::{EnvConfig, EnvError};
+use crate::config::{EnvConfig, EnvError, LowerKind};
 use crate::reward::{speed_term, RewardTerms, RewardWindow};
 use crate::spaces::BoxSpace;
 
@@ -87,9 +89,10 @@ impl UpperEnv {
         BoxSpace { low: 0.0, high: f32::INFINITY, shape: vec![n] }
     }
 
-    /// The action space: 5 numbers per cell in [-1, 1] (values outside are clipped).
+    /// The action space: 5 numbers per cell for the MPC, 3 for HLC, in [-1, 1] (values outside
+    /// are clipped).
     pub fn action_space(&self) -> BoxSpace {
-        BoxSpace { low: -1.0, high: 1.0, shape: vec![self.cells * weave_control::upper::WEIGHTS_PER_CELL] }
+        BoxSpace { low: -1.0, high: 1.0, shape: vec![self.cells * self.config.lower.per_cell()] }
     }
 
     /// Start an episode: seed `seed`, CAV share `penetration`; returns the first observation.
@@ -98,8 +101,11 @@ impl UpperEnv {
         let mut spec = self.spec.clone();
         spec.fleet.penetration = penetration;
         let mut sim = Simulation::new(spec, seed)?;
-        let mpc = MpcController::new(self.config.mpc, (self.predictor)());
-        let mut controller = BiLevelController::new("bilevel", mpc, self.config.upper, None)
+        let lower: LowerLevel = match self.config.lower {
+            LowerKind::Mpc => MpcController::new(self.config.mpc, (self.predictor)()).into(),
+            LowerKind::Hlc => HlcController::new(self.config.hlc).into(),
+        };
+        let mut controller = BiLevelController::new("upper", lower, self.config.upper, None)
             .map_err(|e| EnvError::Config { field: format!("upper.{}", e.field), why: e.why })?;
         while sim.time() < -1e-9 && !sim.finished() {
             sim.step(&mut controller);

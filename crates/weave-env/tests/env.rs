@@ -177,3 +177,15 @@ fn bad_settings_and_actions_name_the_field() {
         assert!(make(c).is_none(), "period {p}");
     }
 }
+
+#[test]
+fn the_hlc_lower_level_takes_three_numbers_per_cell() {
+    let cfg = EnvConfig { lower: weave_env::LowerKind::Hlc, ..Default::default() };
+    let mut env = UpperEnv::new(short_peak(), cfg, cv()).unwrap();
+    assert_eq!(env.action_space().shape, vec![180]);
+    assert_eq!(env.observation_space().shape, vec![901]);
+    env.reset(5, 0.6).unwrap();
+    assert!(env.step(&vec![0.0; 300]).unwrap_err().to_string().starts_with("action: 300 numbers, expected 180"));
+    let o = env.step(&vec![0.5; 180]).unwrap();
+    assert!(o.terms.speed > 0.0 && o.terms.speed <= 1.5);
+}

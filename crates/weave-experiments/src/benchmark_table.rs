@@ -234,8 +234,11 @@ fn markdown(e: &ExperimentSpec, rows: &[Row], base_speed: Option<f64>, base_flow
         .map(|b| b.label())
         .collect();
     if !not_built.is_empty() {
-        let _ =
-            writeln!(md, "\nNot built: {} (HLC-G needs the upper-level PPO over the HLC parameters; the bi-level benchmarks need a shipped policy in models/).", not_built.join(", "));
+        let _ = writeln!(
+            md,
+            "\nNot built: {} (they need a shipped policy in models/: `weave train upper`).",
+            not_built.join(", ")
+        );
     }
     md.push_str("\nThe paper's ordering (HDM < HLC-L < HLC-G < MPC < Bi-Level-L < Bi-Level-G), among the benchmarks that ran:\n\n");
     md.push_str("| penetration | speed | exit flow |\n|---|---|---|\n");

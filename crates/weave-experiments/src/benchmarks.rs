@@ -77,8 +77,7 @@ impl Benchmark {
     pub fn not_built(self) -> Option<&'static str> {
         match self {
             Benchmark::Hdm | Benchmark::HlcL | Benchmark::Mpc => None,
-            Benchmark::HlcG => Some("needs the upper-level PPO over the HLC parameters (not built yet)"),
-            Benchmark::BiLevelL | Benchmark::BiLevelG => {
+            Benchmark::HlcG | Benchmark::BiLevelL | Benchmark::BiLevelG => {
                 let dir = crate::setup::shipped_policy_dir(self.controller());
                 if dir.join("card.json").exists() {
                     None

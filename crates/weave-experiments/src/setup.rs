@@ -97,17 +97,18 @@ pub fn controller(
     weave_control::build_from(name, settings, predictor).map_err(err)
 }
 
-/// Names of the bi-level controllers.
-pub const BILEVEL_CONTROLLERS: &[&str] = &["bilevel-g", "bilevel-l"];
+/// Names of the controllers with a trained upper level: the bi-level ones and HLC-G.
+pub const BILEVEL_CONTROLLERS: &[&str] = &["bilevel-g", "bilevel-l", "hlc-g"];
 
 /// The folder of the shipped policy of bi-level controller `name` (`models/<name>`).
 pub fn shipped_policy_dir(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models").join(name)
 }
 
-/// The bi-level controller `name` (`bilevel-g`, `bilevel-l`) with the trained policy in
-/// `policy_dir` (default: the shipped one), over the MPC settings it was trained with (the
-/// solver replaced by `solver` when given) and `predictor`. Returns the controller and `spec` with
+/// The controller `name` with a trained upper level (`bilevel-g`, `bilevel-l` over the MPC,
+/// `hlc-g` over HLC) and the policy in `policy_dir` (default: the shipped one), over the lower
+/// level's settings it was trained with (the MPC's solver replaced by `solver` when given; the MPC
+/// predicts HVs with `predictor`). Returns the controller and `spec` with
 /// the policy's cell count.
 pub fn bilevel(
     name: &str,
@@ -144,15 +145,20 @@ pub fn bilevel(
             road.cell_count()
         )));
     }
-    let mut mpc = env.mpc;
-    if let Some(s) = solver {
-        mpc.solver = s;
-    }
-    predictor.supports(mpc.config.horizon, spec.dt_s).map_err(|why| {
-        err(format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
-    })?;
     env.upper.steps_per_period(spec.dt_s).map_err(|e| err(format!("upper.{}: {}", e.field, e.why)))?;
-    let lower = weave_control::MpcController::new(mpc, predictor);
+    let lower: weave_control::upper::LowerLevel = match env.lower {
+        weave_env::LowerKind::Mpc => {
+            let mut mpc = env.mpc;
+            if let Some(s) = solver {
+                mpc.solver = s;
+            }
+            predictor.supports(mpc.config.horizon, spec.dt_s).map_err(|why| {
+                err(format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
+            })?;
+            weave_control::MpcController::new(mpc, predictor).into()
+        }
+        weave_env::LowerKind::Hlc => weave_control::HlcController::new(env.hlc).into(),
+    };
     let c = weave_control::BiLevelController::new(name, lower, env.upper, Some(Box::new(policy)))
         .map_err(|e| err(format!("upper.{}: {}", e.field, e.why)))?;
     Ok((Box::new(c), spec))

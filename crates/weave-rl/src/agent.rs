@@ -21,10 +21,14 @@ pub struct ObsLayout {
     pub cells_per_lane: usize,
     /// Past upper-level steps D.
     pub depth: usize,
+    /// Action components per cell (5 MPC weights; 3 HLC parameters for HLC-G).
+    #[serde(default = "mpc_per_cell")]
+    pub per_cell: usize,
 }
 
-/// Action components per cell.
-pub const PER_CELL: usize = weave_control::upper::WEIGHTS_PER_CELL;
+fn mpc_per_cell() -> usize {
+    weave_control::upper::WEIGHTS_PER_CELL
+}
 
 impl ObsLayout {
     pub fn cells(&self) -> usize {
@@ -36,7 +40,7 @@ impl ObsLayout {
     }
 
     pub fn action_len(&self) -> usize {
-        self.cells() * PER_CELL
+        self.cells() * self.per_cell
     }
 
     fn global_shape(&self) -> InputShape {
@@ -116,7 +120,7 @@ impl Agent {
     pub fn new(scope: Scope, layout: ObsLayout, nets: &NetConfig, device: &Device) -> Self {
         let actor = match scope {
             Scope::Global => Actor::new(nets, layout.global_shape(), layout.action_len(), device),
-            Scope::Local { window } => Actor::new(nets, layout.local_shape(window), PER_CELL, device),
+            Scope::Local { window } => Actor::new(nets, layout.local_shape(window), layout.per_cell, device),
         };
         let critic = Critic::new(nets, layout.global_shape(), device);
         Self { scope, layout, actor, critic }
@@ -137,7 +141,7 @@ impl Agent {
                 let (g, e) = self.layout.local(obs, window);
                 let m =
                     actor.forward(t4(g, [b * n, CHANNELS, s.rows, s.cols], device), t2(e, [b * n, s.extras], device));
-                m.reshape([b, n * PER_CELL])
+                m.reshape([b, n * self.layout.per_cell])
             }
         }
     }

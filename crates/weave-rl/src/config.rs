@@ -24,10 +24,11 @@ impl Scope {
         }
     }
 
-    /// The scope of a controller name (Bi-Level-L with the default window).
+    /// The scope of a controller name (Bi-Level-L with the default window; HLC-G sees the whole
+    /// corridor).
     pub fn of_controller(name: &str) -> Option<Self> {
         match name {
-            "bilevel-g" => Some(Scope::Global),
+            "bilevel-g" | "hlc-g" => Some(Scope::Global),
             "bilevel-l" => Some(Scope::Local { window: DEFAULT_WINDOW }),
             _ => None,
         }

@@ -51,6 +51,7 @@ impl Environment for weave_env::UpperEnv {
             lanes,
             cells_per_lane: usize::from(self.config().cells_per_lane),
             depth: self.config().upper.history,
+            per_cell: self.config().lower.per_cell(),
         }
     }
 
@@ -102,6 +103,8 @@ pub struct TrainState {
 /// What the caller knows about the run, for the card.
 #[derive(Clone, Debug, Default)]
 pub struct RunInfo {
+    /// Controller name for the card (`bilevel-g`, `bilevel-l`, `hlc-g`; empty: the scope's).
+    pub controller: String,
     pub scenario: String,
     pub predictor: String,
     pub command: String,
@@ -287,7 +290,7 @@ fn write_policy(
     let returns: Vec<f64> = st.log.iter().map(|l| l.episode_return).collect();
     let last5 = &returns[returns.len().saturating_sub(5)..];
     let card = PolicyCard {
-        controller: cfg.scope.controller().into(),
+        controller: if info.controller.is_empty() { cfg.scope.controller().into() } else { info.controller.clone() },
         scope: cfg.scope,
         layout: st.layout,
         nets: cfg.nets.clone(),

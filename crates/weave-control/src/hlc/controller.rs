@@ -8,6 +8,7 @@ use weave_sim::{Command, Controller, WorldView};
 use super::config::HlcConfig;
 use super::coordination::grant;
 use super::decision::{choose, Candidate};
+use crate::upper::CellHlcParams;
 
 /// Harmonious lane changing with fixed parameters and local information (HLC-L).
 #[derive(Clone, Debug)]
@@ -19,12 +20,28 @@ pub struct HlcController {
     decisions: u64,
     started: u64,
     deferred: u64,
+    /// Per-cell decision parameters set by an upper level (HLC-G); None: `config.params`.
+    cell_params: Option<CellHlcParams>,
 }
 
 impl HlcController {
     /// An HLC-L controller; `config` must pass [`HlcConfig::validate`].
     pub fn new(config: HlcConfig) -> Self {
-        Self { config, drives: Vec::new(), candidates: Vec::new(), decisions: 0, started: 0, deferred: 0 }
+        Self {
+            config,
+            drives: Vec::new(),
+            candidates: Vec::new(),
+            decisions: 0,
+            started: 0,
+            deferred: 0,
+            cell_params: None,
+        }
+    }
+
+    /// Decision parameters per weaving-zone cell from an upper level (HLC-G): a CAV in a cell
+    /// decides with its cell's, a CAV outside the zone with `config.params`.
+    pub fn set_cell_params(&mut self, params: Option<CellHlcParams>) {
+        self.cell_params = params;
     }
 
     pub fn config(&self) -> &HlcConfig {
@@ -45,13 +62,14 @@ impl Controller for HlcController {
 
     fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
         let cfg = self.config;
-        let params = cfg.params;
         let cav_idm = cfg.idm.params(view.road.speed_limit);
         let deciding = self.decision_step(view);
         self.drives.clear();
         self.candidates.clear();
         for &slot in cavs {
             let me = &view.vehicles[slot];
+            let params =
+                self.cell_params.as_ref().and_then(|c| c.at(view.road, me.lane, me.state.x)).unwrap_or(cfg.params);
             let (u, p) = cfg.driving(&params, view.road, me);
             let target = if me.target_lane.is_some() {
                 continuing_change(view, me)

@@ -1,68 +1,149 @@
-//! The bi-level controller: an upper level that sets the MPC weights cell by cell every period,
-//! over the lower-level MPC of every CAV.
+//! The bi-level controller: an upper level that sets the lower level's parameters cell by cell
+//! every period, over the lower-level controller of every CAV: the MPC (Bi-Level-G, Bi-Level-L:
+//! five weights per cell, [`CellWeights`]) or harmonious lane changing (HLC-G: three decision
+//! parameters per cell, [`CellHlcParams`]).
 //!
 //! Clock: the upper level starts at the end of the warm-up (t = 0; before it every CAV uses the
-//! conventional weights) and acts at the first step with t >= 0 and then every
+//! configured parameters) and acts at the first step with t >= 0 and then every
 //! `UpperConfig::period_s`. At each of these instants it adds the current cell states to its
-//! history ([`CellHistory`]), forms the observation and maps the action to [`CellWeights`], which
-//! hold until the next instant. The action comes either from a [`WeightPolicy`] (evaluation,
+//! history ([`CellHistory`]), forms the observation and maps the action to per-cell parameters,
+//! which hold until the next instant. The action comes either from a [`WeightPolicy`] (evaluation,
 //! `weave simulate --controller bilevel-g`) or from outside through
 //! [`BiLevelController::observe`] and [`BiLevelController::set_action`] (the training env of
 //! `weave-env`): both see the same frames at the same instants.
 
-use weave_mpc::formulation::MpcWeights;
 use weave_sim::{CellValues, Command, Controller, WorldView};
 
+use super::hlc_params::{CellHlcParams, HLC_PARAM_NAMES};
 use super::observation::{CellHistory, UpperConfig, UpperConfigError};
 use super::policy::WeightPolicy;
-use super::weights::{ActionError, CellWeights, WEIGHTS_PER_CELL, WEIGHT_NAMES};
+use super::weights::{ActionError, CellWeights, WEIGHT_NAMES};
+use crate::hlc::HlcController;
 use crate::mpc::MpcController;
 
-/// The MPC under an upper level.
+/// The lower level under an upper level.
+pub enum LowerLevel {
+    /// The MPC; the upper level sets its five weights per cell.
+    Mpc(MpcController),
+    /// Harmonious lane changing; the upper level sets its three decision parameters per cell.
+    Hlc(HlcController),
+}
+
+impl From<MpcController> for LowerLevel {
+    fn from(m: MpcController) -> Self {
+        LowerLevel::Mpc(m)
+    }
+}
+
+impl From<HlcController> for LowerLevel {
+    fn from(h: HlcController) -> Self {
+        LowerLevel::Hlc(h)
+    }
+}
+
+impl LowerLevel {
+    /// Names of the per-cell components the upper level sets.
+    pub fn names(&self) -> &'static [&'static str] {
+        match self {
+            LowerLevel::Mpc(_) => &WEIGHT_NAMES,
+            LowerLevel::Hlc(_) => &HLC_PARAM_NAMES,
+        }
+    }
+
+    /// Action components per cell.
+    pub fn per_cell(&self) -> usize {
+        self.names().len()
+    }
+
+    /// Prefix of the mean-value counters in `metrics.json`.
+    fn stat_prefix(&self) -> &'static str {
+        match self {
+            LowerLevel::Mpc(_) => "upper_mean_weight_",
+            LowerLevel::Hlc(_) => "upper_mean_param_",
+        }
+    }
+
+    fn controller(&self) -> &dyn Controller {
+        match self {
+            LowerLevel::Mpc(m) => m,
+            LowerLevel::Hlc(h) => h,
+        }
+    }
+
+    fn controller_mut(&mut self) -> &mut dyn Controller {
+        match self {
+            LowerLevel::Mpc(m) => m,
+            LowerLevel::Hlc(h) => h,
+        }
+    }
+
+    /// Apply `action`; the per-cell values, flat, and their means per component.
+    fn apply(&mut self, action: &[f32], cells: usize) -> Result<(Vec<f64>, Vec<f64>), ActionError> {
+        match self {
+            LowerLevel::Mpc(m) => {
+                let w = CellWeights::from_action(action, cells, m.settings().weights)?;
+                let out = (w.flat(), w.mean().to_vec());
+                m.set_cell_weights(Some(w));
+                Ok(out)
+            }
+            LowerLevel::Hlc(h) => {
+                let p = CellHlcParams::from_action(action, cells, h.config().params)?;
+                let out = (p.flat(), p.mean().to_vec());
+                h.set_cell_params(Some(p));
+                Ok(out)
+            }
+        }
+    }
+}
+
+/// A lower-level controller under an upper level.
 pub struct BiLevelController {
     name: String,
-    mpc: MpcController,
+    lower: LowerLevel,
     config: UpperConfig,
     policy: Option<Box<dyn WeightPolicy>>,
     history: Option<CellHistory>,
-    weights: Option<CellWeights>,
+    /// Per-cell values in force, flat (None before the first action).
+    values: Option<Vec<f64>>,
     /// Step of the next upper-level instant (None: not started).
     next_instant: Option<u64>,
     upper_steps: u64,
-    weight_sums: [f64; WEIGHTS_PER_CELL],
+    sums: Vec<f64>,
 }
 
 impl BiLevelController {
-    /// The bi-level controller `name` over `mpc`; with `policy` it acts by itself, without one
+    /// The bi-level controller `name` over `lower`; with `policy` it acts by itself, without one
     /// it waits for [`Self::set_action`].
     pub fn new(
         name: impl Into<String>,
-        mpc: MpcController,
+        lower: impl Into<LowerLevel>,
         config: UpperConfig,
         policy: Option<Box<dyn WeightPolicy>>,
     ) -> Result<Self, UpperConfigError> {
         config.validate()?;
+        let lower = lower.into();
+        let n = lower.per_cell();
         Ok(Self {
             name: name.into(),
-            mpc,
+            lower,
             config,
             policy,
             history: None,
-            weights: None,
+            values: None,
             next_instant: None,
             upper_steps: 0,
-            weight_sums: [0.0; WEIGHTS_PER_CELL],
+            sums: vec![0.0; n],
         })
     }
 
     /// The lower level.
-    pub fn mpc(&self) -> &MpcController {
-        &self.mpc
+    pub fn lower(&self) -> &LowerLevel {
+        &self.lower
     }
 
-    /// The weights in force (None before the first action).
-    pub fn weights(&self) -> Option<&CellWeights> {
-        self.weights.as_ref()
+    /// Action components per cell.
+    pub fn per_cell(&self) -> usize {
+        self.lower.per_cell()
     }
 
     /// Upper-level steps taken (actions applied).
@@ -94,20 +175,15 @@ impl BiLevelController {
         h.observation(view.fleet.penetration)
     }
 
-    /// Apply `action` (5 per cell) until the next upper-level instant.
+    /// Apply `action` (`per_cell()` numbers per cell) until the next upper-level instant.
     pub fn set_action(&mut self, action: &[f32], cells: usize) -> Result<(), ActionError> {
-        let w = CellWeights::from_action(action, cells, self.base_weights())?;
-        for (s, m) in self.weight_sums.iter_mut().zip(w.mean()) {
+        let (flat, mean) = self.lower.apply(action, cells)?;
+        for (s, m) in self.sums.iter_mut().zip(mean) {
             *s += m;
         }
         self.upper_steps += 1;
-        self.mpc.set_cell_weights(Some(w.clone()));
-        self.weights = Some(w);
+        self.values = Some(flat);
         Ok(())
-    }
-
-    fn base_weights(&self) -> MpcWeights {
-        self.mpc.settings().weights
     }
 }
 
@@ -124,29 +200,30 @@ impl Controller for BiLevelController {
                 let obs = self.observe(view);
                 let action = self.policy.as_mut().map(|p| p.act(&obs)).unwrap_or_default();
                 let cells = view.road.cell_count();
-                // A policy that returns a malformed action keeps the weights in force.
+                // A policy that returns a malformed action keeps the values in force.
                 let _ = self.set_action(&action, cells);
             }
         }
-        self.mpc.control(view, cavs, out);
+        self.lower.controller_mut().control(view, cavs, out);
     }
 
     fn stats(&self) -> Vec<(String, f64)> {
-        let mut s = Controller::stats(&self.mpc);
+        let mut s = self.lower.controller().stats();
         s.push(("upper_steps".into(), self.upper_steps as f64));
         let n = self.upper_steps.max(1) as f64;
-        for (name, sum) in WEIGHT_NAMES.iter().zip(self.weight_sums) {
-            s.push((format!("upper_mean_weight_{name}"), if self.upper_steps > 0 { sum / n } else { f64::NAN }));
+        let prefix = self.lower.stat_prefix();
+        for (name, sum) in self.lower.names().iter().zip(&self.sums) {
+            s.push((format!("{prefix}{name}"), if self.upper_steps > 0 { sum / n } else { f64::NAN }));
         }
         s
     }
 
     fn timings(&self) -> Vec<(String, f64)> {
-        Controller::timings(&self.mpc)
+        self.lower.controller().timings()
     }
 
     fn cell_values(&self) -> Option<CellValues> {
-        let w = self.weights.as_ref()?;
-        Some(CellValues { names: WEIGHT_NAMES.iter().map(|s| s.to_string()).collect(), values: w.flat() })
+        let values = self.values.clone()?;
+        Some(CellValues { names: self.lower.names().iter().map(|s| s.to_string()).collect(), values })
     }
 }

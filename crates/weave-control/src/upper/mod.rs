@@ -7,18 +7,22 @@
 //!   and evaluation.
 //! - [`policy`]: the burn-free [`WeightPolicy`] trait (a trained PPO actor implements it in
 //!   `weave-rl`) and [`FixedWeights`] (the conventional weights).
-//! - [`bilevel`]: [`BiLevelController`], the MPC with the upper level on top.
+//! - [`hlc_params`]: the action -> per-cell HLC parameters mapping of HLC-G ([`CellHlcParams`]).
+//! - [`bilevel`]: [`BiLevelController`], a lower level (the MPC, or HLC for HLC-G) with the upper
+//!   level on top.
 //!
 //! The observation lives here rather than in `weave-env` because the bi-level controller builds it
 //! at evaluation as the env does in training; `weave-env` adds the reward, the spaces and
 //! `reset`/`step`.
 
 pub mod bilevel;
+pub mod hlc_params;
 pub mod observation;
 pub mod policy;
 pub mod weights;
 
-pub use bilevel::BiLevelController;
+pub use bilevel::{BiLevelController, LowerLevel};
+pub use hlc_params::{CellHlcParams, HLC_PARAMS_PER_CELL, HLC_PARAM_DECADES, HLC_PARAM_NAMES};
 pub use observation::{CellHistory, UpperConfig, UpperConfigError, CELL_FEATURES, JAM_SPACING_M};
 pub use policy::{FixedWeights, WeightPolicy};
-pub use weights::{ActionError, CellWeights, WEIGHTS_PER_CELL, WEIGHT_NAMES, WEIGHT_RANGE_DECADES};
+pub use weights::{check_action, ActionError, CellWeights, WEIGHTS_PER_CELL, WEIGHT_NAMES, WEIGHT_RANGE_DECADES};

@@ -31,10 +31,23 @@ pub const WEIGHT_RANGE_DECADES: f64 = 1.0;
 /// A bad action: wrong length or a component that is not a number.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ActionError {
-    #[error("action: {got} numbers, expected {expected} ({WEIGHTS_PER_CELL} per cell for {cells} cells)")]
-    Length { got: usize, expected: usize, cells: usize },
+    #[error("action: {got} numbers, expected {expected} ({per_cell} per cell for {cells} cells)")]
+    Length { got: usize, expected: usize, cells: usize, per_cell: usize },
     #[error("action[{index}] (cell {cell}, {name}): {value} is not a finite number")]
     NotFinite { index: usize, cell: usize, name: &'static str, value: f32 },
+}
+
+/// Check that `action` holds `names.len()` finite numbers per cell for `cells` cells.
+pub fn check_action(action: &[f32], cells: usize, names: &[&'static str]) -> Result<(), ActionError> {
+    let per_cell = names.len();
+    let expected = cells * per_cell;
+    if action.len() != expected {
+        return Err(ActionError::Length { got: action.len(), expected, cells, per_cell });
+    }
+    if let Some((index, &value)) = action.iter().enumerate().find(|(_, a)| !a.is_finite()) {
+        return Err(ActionError::NotFinite { index, cell: index / per_cell, name: names[index % per_cell], value });
+    }
+    Ok(())
 }
 
 /// The MPC weights of every weaving-zone cell, indexed as [`Road::cell_of`].
@@ -55,14 +68,7 @@ impl CellWeights {
 
     /// The weights of `action` (5 per cell) around `base` (module docs).
     pub fn from_action(action: &[f32], cells: usize, base: MpcWeights) -> Result<Self, ActionError> {
-        let expected = cells * WEIGHTS_PER_CELL;
-        if action.len() != expected {
-            return Err(ActionError::Length { got: action.len(), expected, cells });
-        }
-        if let Some((index, &value)) = action.iter().enumerate().find(|(_, a)| !a.is_finite()) {
-            let (cell, j) = (index / WEIGHTS_PER_CELL, index % WEIGHTS_PER_CELL);
-            return Err(ActionError::NotFinite { index, cell, name: WEIGHT_NAMES[j], value });
-        }
+        check_action(action, cells, &WEIGHT_NAMES)?;
         let b = components(&base);
         let scale =
             |a: f32, j: usize| b[j] * 10f64.powf(f64::from(a).clamp(-WEIGHT_RANGE_DECADES, WEIGHT_RANGE_DECADES));

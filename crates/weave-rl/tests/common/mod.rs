@@ -70,7 +70,7 @@ pub fn toy_config(scope: weave_rl::Scope, episodes: usize, seed: u64) -> weave_r
 }
 
 pub fn small_layout() -> ObsLayout {
-    ObsLayout { lanes: 2, cells_per_lane: 3, depth: 2 }
+    ObsLayout { lanes: 2, cells_per_lane: 3, depth: 2, per_cell: 5 }
 }
 
 /// The mean actions of the policy in `dir` on fixed probe observations: equal weights give
