@@ -118,6 +118,15 @@ impl Runner {
         Ok((results, RunCounts { made: todo.len(), found: keys.len() - todo.len() }))
     }
 
+    /// Make `r` unless it is finished (for a caller that spreads runs over other workers, such
+    /// as the Python package's Ray sweep); true when it was made.
+    pub fn ensure(&self, r: &RunSpec) -> Result<bool> {
+        if self.run_dir(r).join("metrics.json").exists() {
+            return Ok(false);
+        }
+        self.make(r).map(|_| true)
+    }
+
     /// Make one run into a temporary folder and move it into place.
     fn make(&self, r: &RunSpec) -> Result<()> {
         let fail = |why: String| ExperimentError::Run { run: r.key(), why };

@@ -1,0 +1,27 @@
+import os
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def tiny_peak(tmp_path):
+    """The peak scenario with a 4-s warm-up and 3 s measured: cheap resets."""
+    import weave
+
+    text = (ROOT / "scenarios" / "basel_peak.toml").read_text()
+    s = weave.Scenario.from_toml(text)
+    toml = s.to_toml().replace(f"warmup_s = {s.warmup_s}", "warmup_s = 4.0").replace(
+        f"duration_s = {s.duration_s}", "duration_s = 3.0"
+    )
+    path = tmp_path / "tiny.toml"
+    path.write_text(toml)
+    return weave.Scenario.load(str(path))
+
+
+def weave_binary():
+    """The CLI built by `cargo build --release` (CI builds it before the Python tests)."""
+    p = ROOT / "target" / "release" / "weave"
+    return str(p) if p.exists() else os.environ.get("WEAVE_BIN")
