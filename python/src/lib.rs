@@ -164,10 +164,17 @@ fn simulate(
     .map_err(value_err)
 }
 
-/// The upper-level environment (`weave_env::UpperEnv`).
+/// The upper-level environment (`weave_env::UpperEnv`). The mutex makes it shareable between
+/// Python threads (one step at a time); each call holds it while the GIL is released.
 #[pyclass(module = "weave._core")]
 pub struct UpperEnv {
-    env: weave_env::UpperEnv,
+    env: std::sync::Mutex<weave_env::UpperEnv>,
+}
+
+impl UpperEnv {
+    fn env(&self) -> std::sync::MutexGuard<'_, weave_env::UpperEnv> {
+        self.env.lock().unwrap_or_else(|e| e.into_inner())
+    }
 }
 
 #[pymethods]
@@ -198,46 +205,49 @@ impl UpperEnv {
         let factory: weave_env::PredictorFactory =
             Box::new(move || setup::predictor(&name, None).expect("the predictor loaded once already"));
         let env = weave_env::UpperEnv::new(spec, cfg, factory).map_err(value_err)?;
-        Ok(Self { env })
+        Ok(Self { env: std::sync::Mutex::new(env) })
     }
 
     /// Start an episode; the first observation.
-    fn reset(&mut self, py: Python<'_>, seed: u64, penetration: f64) -> PyResult<Vec<f32>> {
-        let env = &mut self.env;
+    fn reset(&self, py: Python<'_>, seed: u64, penetration: f64) -> PyResult<Vec<f32>> {
+        let mut guard = self.env();
+        let env: &mut weave_env::UpperEnv = &mut guard;
         py.allow_threads(move || env.reset(seed, penetration)).map_err(value_err)
     }
 
     /// One upper-level period: (observation, reward, (speed, flow, miss), done).
-    fn step(&mut self, py: Python<'_>, action: Vec<f32>) -> PyResult<(Vec<f32>, f64, (f64, f64, f64), bool)> {
-        let env = &mut self.env;
+    fn step(&self, py: Python<'_>, action: Vec<f32>) -> PyResult<(Vec<f32>, f64, (f64, f64, f64), bool)> {
+        let mut guard = self.env();
+        let env: &mut weave_env::UpperEnv = &mut guard;
         let o = py.allow_threads(move || env.step(&action)).map_err(value_err)?;
         Ok((o.observation, o.reward, (o.terms.speed, o.terms.flow, o.terms.miss), o.done))
     }
 
     #[getter]
     fn observation_len(&self) -> usize {
-        self.env.observation_space().len()
+        self.env().observation_space().len()
     }
 
     #[getter]
     fn action_len(&self) -> usize {
-        self.env.action_space().len()
+        self.env().action_space().len()
     }
 
     #[getter]
     fn cells(&self) -> usize {
-        self.env.cells()
+        self.env().cells()
     }
 
     #[getter]
     fn episode_steps(&self) -> u64 {
-        self.env.episode_steps()
+        self.env().episode_steps()
     }
 
     /// The metrics of the running episode as JSON (None before the first reset).
     fn metrics(&self) -> Option<String> {
-        let sim = self.env.simulation()?;
-        let c = self.env.controller()?;
+        let env = self.env();
+        let sim = env.simulation()?;
+        let c = env.controller()?;
         serde_json::to_string(&sim.metrics(c, 0.0)).ok()
     }
 }

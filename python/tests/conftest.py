@@ -22,6 +22,12 @@ def tiny_peak(tmp_path):
 
 
 def weave_binary():
-    """The CLI built by `cargo build --release` (CI builds it before the Python tests)."""
-    p = ROOT / "target" / "release" / "weave"
-    return str(p) if p.exists() else os.environ.get("WEAVE_BIN")
+    """The `weave` CLI: $WEAVE_BIN, else the release or the debug build (`cargo test --workspace`
+    builds target/debug/weave; the metrics do not depend on the optimisation level)."""
+    if os.environ.get("WEAVE_BIN"):
+        return os.environ["WEAVE_BIN"]
+    for profile in ["release", "debug"]:
+        p = ROOT / "target" / profile / "weave"
+        if p.exists():
+            return str(p)
+    return None

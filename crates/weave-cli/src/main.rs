@@ -63,6 +63,8 @@ enum BenchCmd {
     Mpc(bench_mpc::BenchMpcArgs),
     /// Time one batched HV prediction for 60 CAV scenes (set RAYON_NUM_THREADS=1 for one core).
     Predictor(predictor::BenchPredictorArgs),
+    /// Time one upper-level step of the RL env (`weave_env::UpperEnv::step`) on the peak.
+    Env(upper::BenchEnvArgs),
 }
 
 #[derive(Subcommand)]
@@ -111,5 +113,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Bench { what: BenchCmd::Sim(a) } => simulate::bench_sim(a),
         Cmd::Bench { what: BenchCmd::Mpc(a) } => bench_mpc::bench_mpc(a),
         Cmd::Bench { what: BenchCmd::Predictor(a) } => predictor::bench_predictor(a),
+        Cmd::Bench { what: BenchCmd::Env(a) } => upper::bench_env(a),
     }
 }

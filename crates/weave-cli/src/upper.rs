@@ -179,3 +179,62 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
     );
     Ok(())
 }
+
+#[derive(Args, Debug)]
+pub struct BenchEnvArgs {
+    /// Upper-level steps timed (after a reset).
+    #[arg(long, default_value_t = 60)]
+    pub steps: usize,
+    /// CAV share of the episode.
+    #[arg(long, default_value_t = 0.6)]
+    pub penetration: f64,
+    /// HV predictor of the MPC: evolve or cv.
+    #[arg(long, default_value = "cv")]
+    pub predictor: String,
+    /// Lower level: mpc or hlc.
+    #[arg(long, default_value = "mpc")]
+    pub lower: String,
+    #[arg(long, default_value_t = 101)]
+    pub seed: u64,
+}
+
+/// Time `UpperEnv::step` in Rust on the 10-minute peak: the reference for the Python binding's
+/// overhead (python/bench_env.py times the same through `weave.gym`).
+pub fn bench_env(a: BenchEnvArgs) -> Result<()> {
+    let mut cfg = EnvConfig::default();
+    cfg.lower = match a.lower.as_str() {
+        "mpc" => weave_env::LowerKind::Mpc,
+        "hlc" => weave_env::LowerKind::Hlc,
+        other => bail!("--lower must be mpc or hlc, not `{other}`"),
+    };
+    let name = a.predictor.clone();
+    weave_experiments::setup::predictor(&name, None)?;
+    let factory: weave_env::PredictorFactory =
+        Box::new(move || weave_experiments::setup::predictor(&name, None).expect("loaded once already"));
+    let mut env = UpperEnv::new(weave_experiments::setup::scenario("basel-peak")?, cfg, factory)?;
+    let t = std::time::Instant::now();
+    env.reset(a.seed, a.penetration)?;
+    let reset_s = t.elapsed().as_secs_f64();
+    let action = vec![0.0f32; env.action_space().len()];
+    let mut times = Vec::with_capacity(a.steps);
+    for _ in 0..a.steps {
+        let t = std::time::Instant::now();
+        let o = env.step(&action)?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        if o.done {
+            break;
+        }
+    }
+    let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
+    println!(
+        "bench env ({} lower, predictor {}, penetration {:.2}, seed {}): reset (warm-up) {:.2} s, {} steps, mean {:.3} ms per step",
+        a.lower,
+        a.predictor,
+        a.penetration,
+        a.seed,
+        reset_s,
+        times.len(),
+        mean
+    );
+    Ok(())
+}
