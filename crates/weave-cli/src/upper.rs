@@ -201,12 +201,12 @@ pub struct BenchEnvArgs {
 /// Time `UpperEnv::step` in Rust on the 10-minute peak: the reference for the Python binding's
 /// overhead (python/bench_env.py times the same through `weave.gym`).
 pub fn bench_env(a: BenchEnvArgs) -> Result<()> {
-    let mut cfg = EnvConfig::default();
-    cfg.lower = match a.lower.as_str() {
+    let lower = match a.lower.as_str() {
         "mpc" => weave_env::LowerKind::Mpc,
         "hlc" => weave_env::LowerKind::Hlc,
         other => bail!("--lower must be mpc or hlc, not `{other}`"),
     };
+    let cfg = EnvConfig { lower, ..Default::default() };
     let name = a.predictor.clone();
     weave_experiments::setup::predictor(&name, None)?;
     let factory: weave_env::PredictorFactory =

@@ -24,20 +24,20 @@ use crate::mpc::MpcController;
 /// The lower level under an upper level.
 pub enum LowerLevel {
     /// The MPC; the upper level sets its five weights per cell.
-    Mpc(MpcController),
+    Mpc(Box<MpcController>),
     /// Harmonious lane changing; the upper level sets its three decision parameters per cell.
-    Hlc(HlcController),
+    Hlc(Box<HlcController>),
 }
 
 impl From<MpcController> for LowerLevel {
     fn from(m: MpcController) -> Self {
-        LowerLevel::Mpc(m)
+        LowerLevel::Mpc(Box::new(m))
     }
 }
 
 impl From<HlcController> for LowerLevel {
     fn from(h: HlcController) -> Self {
-        LowerLevel::Hlc(h)
+        LowerLevel::Hlc(Box::new(h))
     }
 }
 
@@ -65,15 +65,15 @@ impl LowerLevel {
 
     fn controller(&self) -> &dyn Controller {
         match self {
-            LowerLevel::Mpc(m) => m,
-            LowerLevel::Hlc(h) => h,
+            LowerLevel::Mpc(m) => m.as_ref(),
+            LowerLevel::Hlc(h) => h.as_ref(),
         }
     }
 
     fn controller_mut(&mut self) -> &mut dyn Controller {
         match self {
-            LowerLevel::Mpc(m) => m,
-            LowerLevel::Hlc(h) => h,
+            LowerLevel::Mpc(m) => m.as_mut(),
+            LowerLevel::Hlc(h) => h.as_mut(),
         }
     }
 
