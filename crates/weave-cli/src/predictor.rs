@@ -190,7 +190,7 @@ pub struct BenchPredictorArgs {
 /// when the run has fewer CAVs with HVs around them. Run with RAYON_NUM_THREADS=1 for one core.
 pub fn bench_predictor(a: BenchPredictorArgs) -> Result<()> {
     use weave_control::TrajectoryPredictor;
-    let mut spec = weave_sim::ScenarioSpec::from_toml(include_str!("../../../scenarios/basel_peak.toml"))?;
+    let mut spec = weave_sim::ScenarioSpec::from_toml(weave_sim::spec::BASEL_PEAK_TOML)?;
     spec.fleet.penetration = a.penetration;
     spec.duration_s = 60.0;
     spec.validate()?;

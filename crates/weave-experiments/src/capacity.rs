@@ -231,35 +231,39 @@ pub fn write_sensitivity(e: &ExperimentSpec, results: &[RunResult], root: &Path)
     let b = Benchmark::parse(&s.benchmark).expect("validated");
     let mut rows = Vec::new();
     let mut md = String::new();
+    let trained = crate::setup::shipped_policy_setting(b.controller());
     if let Some(why) = b.not_built() {
         let _ = writeln!(md, "{b}: not built ({why}); the table fills in when it lands.\n");
+    } else if let Some((c, t)) = trained {
+        let _ = writeln!(
+            md,
+            "{b}'s shipped policy was trained for {c} cells per lane and a {t} s upper-level period: \
+             only that setting runs; the others need a policy trained for them (`weave train upper \
+             --env-config`), shown as \"no policy\".\n"
+        );
     }
+    let missing = if b.not_built().is_some() { "not built" } else { "no policy" };
     md.push_str("| setting | value | penetration | capacity veh/(lane h) |\n|---|---|---|---|\n");
+    let capacity_at = |c: u16, p: f64| {
+        let fits = b.not_built().is_none() && trained.map(|s| s.0) == Some(c);
+        if fits {
+            curve(results, b, p, Some(c), &e.capacity.demand_veh_h).capacity().map(|x| x.0)
+        } else {
+            None
+        }
+    };
+    let shown = |cap: Option<f64>| cap.map(|x| format!("{x:.0}")).unwrap_or(missing.into());
     for &p in &e.grid.penetrations {
         for &c in &s.cells_per_lane {
-            let cap = if b.not_built().is_none() {
-                curve(results, b, p, Some(c), &e.capacity.demand_veh_h).capacity().map(|x| x.0)
-            } else {
-                None
-            };
-            rows.push(vec![
-                "cells_per_lane".into(),
-                c.to_string(),
-                format!("{p}"),
-                cap.map(cell).unwrap_or("not built".into()),
-            ]);
-            let _ = writeln!(
-                md,
-                "| cells per lane | {c} | {:.0} % | {} |",
-                100.0 * p,
-                cap.map(|x| format!("{x:.0}")).unwrap_or("not built".into())
-            );
+            let cap = capacity_at(c, p);
+            rows.push(vec!["cells_per_lane".into(), c.to_string(), format!("{p}"), cap.map(cell).unwrap_or(missing.into())]);
+            let _ = writeln!(md, "| cells per lane | {c} | {:.0} % | {} |", 100.0 * p, shown(cap));
         }
         for &t in &s.upper_period_s {
-            // The upper-level period only exists for the bi-level and HLC-G controllers, none of
-            // which is built yet.
-            rows.push(vec!["upper_period_s".into(), format!("{t}"), format!("{p}"), "not built".into()]);
-            let _ = writeln!(md, "| upper-level period | {t} s | {:.0} % | not built |", 100.0 * p);
+            // The runs of the trained period are those of the trained cell count.
+            let cap = trained.filter(|s| (s.1 - t).abs() < 1e-9).and_then(|s| capacity_at(s.0, p));
+            rows.push(vec!["upper_period_s".into(), format!("{t}"), format!("{p}"), cap.map(cell).unwrap_or(missing.into())]);
+            let _ = writeln!(md, "| upper-level period | {t} s | {:.0} % | {} |", 100.0 * p, shown(cap));
         }
     }
     let csv_path = dir.join("sensitivity.csv");

@@ -98,8 +98,12 @@ pub fn runs_of(e: &ExperimentSpec) -> Vec<RunSpec> {
             }
         }
         ExperimentKind::Sensitivity => {
+            // A policy's action has one block per cell and its observation its own period: only
+            // the setting a shipped policy was trained for can run (the others need a policy
+            // trained for them; the report says so).
             let b = Benchmark::parse(&e.sensitivity.benchmark).expect("validated");
-            for &c in &e.sensitivity.cells_per_lane {
+            let trained = crate::setup::shipped_policy_setting(b.controller()).map(|s| s.0);
+            for &c in e.sensitivity.cells_per_lane.iter().filter(|&&c| Some(c) == trained) {
                 for &q in &e.capacity.demand_veh_h {
                     for &p in &g.penetrations {
                         add(b, p, Overrides { demand_veh_h: Some(q), cells_per_lane: Some(c), ..base });

@@ -9,7 +9,7 @@ use weave_sim::ScenarioSpec;
 use crate::error::{ExperimentError, Result};
 
 /// The built-in peak scenario (10 minutes at the peak demand after a 2-minute warm-up).
-pub const BASEL_PEAK_TOML: &str = include_str!("../../../scenarios/basel_peak.toml");
+pub const BASEL_PEAK_TOML: &str = weave_sim::spec::BASEL_PEAK_TOML;
 
 /// Built-in scenarios by name.
 pub const BUILT_IN_SCENARIOS: &[&str] = &["basel", "basel-peak"];
@@ -103,6 +103,16 @@ pub const BILEVEL_CONTROLLERS: &[&str] = &["bilevel-g", "bilevel-l", "hlc-g"];
 /// The folder of the shipped policy of bi-level controller `name` (`models/<name>`).
 pub fn shipped_policy_dir(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models").join(name)
+}
+
+/// The setting a shipped policy was trained for: its cells per lane and its upper-level period
+/// [s] (from its card), or None when `models/<name>` holds no readable card.
+pub fn shipped_policy_setting(name: &str) -> Option<(u16, f64)> {
+    let text = std::fs::read(shipped_policy_dir(name).join("card.json")).ok()?;
+    let card: serde_json::Value = serde_json::from_slice(&text).ok()?;
+    let cells = u16::try_from(card["layout"]["cells_per_lane"].as_u64()?).ok()?;
+    let period = card["env"]["upper"]["period_s"].as_f64()?;
+    Some((cells, period))
 }
 
 /// The controller `name` with a trained upper level (`bilevel-g`, `bilevel-l` over the MPC,

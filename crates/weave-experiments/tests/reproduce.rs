@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use weave_experiments::report::{column, read_csv, text_column};
+use weave_experiments::benchmarks::Benchmark;
 use weave_experiments::{reproduce, ExperimentSpec, ReproduceOptions};
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -74,8 +75,11 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
     };
     let first = reproduce(&o).expect("the reproduction runs");
     // HDM at 0 % and HLC-L, MPC at 50 %, two seeds: 6 runs for the table and the diagrams (shared),
-    // 12 for the capacity; Bi-Level-G is not built.
-    assert_eq!(first.counts.made, 18, "{:?}", first.counts);
+    // 12 for the capacity. Bi-Level-G, where its policy is shipped, adds 2 + 4 and the 4 of the
+    // sensitivity's 20 cells per lane (its policy's setting; 5 cells has no policy).
+    let bilevel_built = Benchmark::BiLevelG.not_built().is_none();
+    let runs = if bilevel_built { 28 } else { 18 };
+    assert_eq!(first.counts.made, runs, "{:?}", first.counts);
     assert_eq!(first.sections.len(), 5);
     for s in &first.sections {
         assert!(!s.files.is_empty() || s.name == "sensitivity", "{} wrote nothing", s.name);
@@ -93,7 +97,11 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
         assert!(first.sections.iter().any(|s| s.files.iter().any(|f| f == Path::new(name))), "{name} not listed");
     }
     let readme = std::fs::read_to_string(&first.readme).unwrap();
-    assert!(readme.contains("not built"), "the report does not say what is not built");
+    if bilevel_built {
+        assert!(readme.contains("no policy"), "the report does not say which settings have no policy");
+    } else {
+        assert!(readme.contains("not built"), "the report does not say what is not built");
+    }
     assert!(readme.contains("ordering"));
 
     // The table's numbers are the means of the runs' metrics.json.
@@ -138,7 +146,7 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
     let cb = text_column(&ch, &crows, "benchmark");
     let cap = column(&ch, &crows, "capacity");
     for (i, b) in cb.iter().enumerate() {
-        if b == "bi-level-g" {
+        if b == "bi-level-g" && !bilevel_built {
             continue;
         }
         let best = [3000.0, 7000.0]
@@ -158,7 +166,7 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
     let before = std::fs::read(out.join("benchmark/benchmark.csv")).unwrap();
     let second = reproduce(&o).unwrap();
     assert_eq!(second.counts.made, 0);
-    assert_eq!(second.counts.found, 18, "{:?}", second.counts);
+    assert_eq!(second.counts.found, runs, "{:?}", second.counts);
     assert_eq!(std::fs::read(out.join("benchmark/benchmark.csv")).unwrap(), before);
     let _ = std::fs::remove_dir_all(&root);
 }

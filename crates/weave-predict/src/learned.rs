@@ -32,8 +32,8 @@ pub struct LearnedPredictor {
 
 /// Folder of the shipped default model, relative to the repository root.
 pub const SHIPPED_MODEL_DIR: &str = "models/evolve";
-const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../../models/evolve/model.bpk");
-const SHIPPED_CARD: &str = include_str!("../../../models/evolve/card.json");
+const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../models/evolve/model.bpk");
+const SHIPPED_CARD: &str = include_str!("../models/evolve/card.json");
 
 impl LearnedPredictor {
     /// The predictor of a burn model; predictions run on the model's [`InferenceModel`].

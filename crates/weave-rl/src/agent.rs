@@ -115,9 +115,38 @@ pub struct Agent {
     pub critic: Critic,
 }
 
+/// Burn's random generator is one per process: seeding it and drawing the initial weights must not
+/// interleave with another thread's draws (a second training, or a test, beside this one), so
+/// both happen under this lock.
+static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 impl Agent {
-    /// A new agent with weights drawn on `device` (seed it first for a reproducible start).
+    /// A new agent with weights drawn on `device` from burn's generator seeded with `seed`: the
+    /// same seed, the same initial weights, whatever other threads do.
+    ///
+    /// Burn draws a parameter's initial values lazily, at its first use. All of them are drawn
+    /// here, under the lock, in the order of a first training episode (the log-std, the actor's
+    /// forward pass, then the critic's), which is the order in which trainings drew them before
+    /// the lock existed: a seed keeps the policy it gave then (models/hlc-g was trained so).
+    pub fn seeded(seed: u64, scope: Scope, layout: ObsLayout, nets: &NetConfig, device: &Device) -> Self {
+        let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+        device.seed(seed);
+        let agent = Self::draw(scope, layout, nets, device);
+        let zeros = vec![0.0f32; layout.obs_len()];
+        let _ = agent.log_std(&agent.actor);
+        let _ = agent.means(&agent.actor, &[&zeros], device);
+        let _ = agent.values(&agent.critic, &[&zeros], device);
+        agent
+    }
+
+    /// A new agent with weights drawn on `device` from burn's generator as it stands (for weights
+    /// that are loaded over it).
     pub fn new(scope: Scope, layout: ObsLayout, nets: &NetConfig, device: &Device) -> Self {
+        let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+        Self::draw(scope, layout, nets, device)
+    }
+
+    fn draw(scope: Scope, layout: ObsLayout, nets: &NetConfig, device: &Device) -> Self {
         let actor = match scope {
             Scope::Global => Actor::new(nets, layout.global_shape(), layout.action_len(), device),
             Scope::Local { window } => Actor::new(nets, layout.local_shape(window), layout.per_cell, device),

@@ -156,8 +156,17 @@ pub fn train(
     let ck = out.join("checkpoint");
     std::fs::create_dir_all(&ck).map_err(io(&ck))?;
     let device = Device::flex().autodiff();
-    device.seed(cfg.seed);
-    let mut agent = Agent::new(cfg.scope, layout, &cfg.nets, &device);
+    let mut agent = Agent::seeded(cfg.seed, cfg.scope, layout, &cfg.nets, &device);
+    // Burn's CPU kernels run on rayon, and some can split a float reduction over the pool's
+    // threads (burn-flex sums of 4M elements and more), where the order of the partial sums
+    // depends on how work is stolen. The learner's own operations run in a one-thread pool of
+    // their own, so that a seed gives the same policy on any machine and beside any other work;
+    // the env keeps the global pool (its results do not depend on the thread count).
+    let learner = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .thread_name(|_| "weave-rl-learner".into())
+        .build()
+        .map_err(|e| RlError::Config { field: "threads".into(), why: format!("cannot start the learner's thread: {e}") })?;
     let mut opt_a = optimiser(cfg);
     let mut opt_c = optimiser(cfg);
     let state_path = ck.join("state.json");
@@ -197,7 +206,7 @@ pub fn train(
         let log_std = to_vec(agent.log_std(&agent.actor));
         let mut ret = 0.0;
         loop {
-            let mean = to_vec(agent.means(&agent.actor, &[&obs], &device));
+            let mean = learner.install(|| to_vec(agent.means(&agent.actor, &[&obs], &device)));
             let (action, logp) = sample(&mean, &log_std, &mut noise);
             let tr = env.step(&action)?;
             ret += tr.reward;
@@ -218,19 +227,11 @@ pub fn train(
                 break;
             }
         }
-        let v = values(&agent, &roll.obs, &device);
+        let v = learner.install(|| values(&agent, &roll.obs, &device));
         let (adv, rets) = gae(&roll.rewards, &v, &roll.dones, 0.0, cfg.ppo.gamma, cfg.ppo.gae_lambda);
-        let stats: UpdateStats = update(
-            &mut agent,
-            &mut opt_a,
-            &mut opt_c,
-            &roll,
-            &adv,
-            &rets,
-            &cfg.ppo,
-            &mut rng_for(cfg.seed, e, 3),
-            &device,
-        );
+        let stats: UpdateStats = learner.install(|| {
+            update(&mut agent, &mut opt_a, &mut opt_c, &roll, &adv, &rets, &cfg.ppo, &mut rng_for(cfg.seed, e, 3), &device)
+        });
         let sum = |j: usize| roll.terms.iter().map(|t| t[j]).sum::<f64>();
         st.log.push(EpisodeLog {
             episode: e,

@@ -10,7 +10,8 @@ use weave_rl::gae::gae;
 use weave_rl::{train, PpoPolicy, RunInfo, Scope};
 
 fn run(cfg: &weave_rl::TrainConfig, out: &Path, steps: usize) -> weave_rl::Trained {
-    let _guard = common::SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    // No lock: tests run in parallel threads, and training must repeat exactly even while other
+    // threads load policies (burn's generator is one per process; `Agent::seeded`).
     let mut env = Toy::new(small_layout(), steps);
     train(cfg, &mut env, out, &RunInfo::default(), |_| {}, |_| {}).expect("training runs")
 }

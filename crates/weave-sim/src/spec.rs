@@ -10,7 +10,12 @@ use serde::{Deserialize, Serialize};
 use crate::error::ScenarioError;
 
 /// The built-in default scenario (Basel-inspired weaving section), compiled into the library.
-pub const BASEL_TOML: &str = include_str!("../../../scenarios/basel.toml");
+pub const BASEL_TOML: &str = include_str!("../scenarios/basel.toml");
+
+/// The built-in 10-minute peak (`basel-peak`): the default scenario at its highest demand, the
+/// episode of the upper level's training. Like `BASEL_TOML` it lives in this crate's folder (and
+/// `scenarios/` at the repository root links to it) so that a packaged crate carries it.
+pub const BASEL_PEAK_TOML: &str = include_str!("../scenarios/basel_peak.toml");
 
 /// A complete scenario: simulation clock, road, demand, fleet and driver population.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]

@@ -84,6 +84,3 @@ pub fn probe_actions(dir: &Path) -> Vec<f32> {
     p.mean_actions(&refs)
 }
 
-/// burn's device seed is global to the process: runs that must repeat exactly take this lock so
-/// that no other test draws initial weights between their seeding and their initialisation.
-pub static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
