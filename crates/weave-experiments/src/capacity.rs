@@ -256,13 +256,23 @@ pub fn write_sensitivity(e: &ExperimentSpec, results: &[RunResult], root: &Path)
     for &p in &e.grid.penetrations {
         for &c in &s.cells_per_lane {
             let cap = capacity_at(c, p);
-            rows.push(vec!["cells_per_lane".into(), c.to_string(), format!("{p}"), cap.map(cell).unwrap_or(missing.into())]);
+            rows.push(vec![
+                "cells_per_lane".into(),
+                c.to_string(),
+                format!("{p}"),
+                cap.map(cell).unwrap_or(missing.into()),
+            ]);
             let _ = writeln!(md, "| cells per lane | {c} | {:.0} % | {} |", 100.0 * p, shown(cap));
         }
         for &t in &s.upper_period_s {
             // The runs of the trained period are those of the trained cell count.
             let cap = trained.filter(|s| (s.1 - t).abs() < 1e-9).and_then(|s| capacity_at(s.0, p));
-            rows.push(vec!["upper_period_s".into(), format!("{t}"), format!("{p}"), cap.map(cell).unwrap_or(missing.into())]);
+            rows.push(vec![
+                "upper_period_s".into(),
+                format!("{t}"),
+                format!("{p}"),
+                cap.map(cell).unwrap_or(missing.into()),
+            ]);
             let _ = writeln!(md, "| upper-level period | {t} s | {:.0} % | {} |", 100.0 * p, shown(cap));
         }
     }

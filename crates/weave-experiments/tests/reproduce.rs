@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use weave_experiments::report::{column, read_csv, text_column};
 use weave_experiments::benchmarks::Benchmark;
+use weave_experiments::report::{column, read_csv, text_column};
 use weave_experiments::{reproduce, ExperimentSpec, ReproduceOptions};
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -36,7 +36,9 @@ fn write_experiments(dir: &Path) {
         ),
         (
             "sensitivity.toml",
-            format!("name = \"sensitivity\"\ntitle = \"Sensitivity\"\nkind = \"sensitivity\"\n{GRID}\n[sensitivity]\ncells_per_lane = [5, 20]\n"),
+            format!(
+                "name = \"sensitivity\"\ntitle = \"Sensitivity\"\nkind = \"sensitivity\"\n{GRID}\n[capacity]\ndemand_veh_h = [3000.0, 7000.0]\nqueue_min = 1\n[sensitivity]\ncells_per_lane = [5, 20]\n"
+            ),
         ),
         (
             "predictor.toml",
@@ -78,8 +80,8 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
     // 12 for the capacity. Bi-Level-G, where its policy is shipped, adds 2 + 4 and the 4 of the
     // sensitivity's 20 cells per lane (its policy's setting; 5 cells has no policy).
     let bilevel_built = Benchmark::BiLevelG.not_built().is_none();
-    let runs = if bilevel_built { 28 } else { 18 };
-    assert_eq!(first.counts.made, runs, "{:?}", first.counts);
+    let expected_runs = if bilevel_built { 28 } else { 18 };
+    assert_eq!(first.counts.made, expected_runs, "{:?}", first.counts);
     assert_eq!(first.sections.len(), 5);
     for s in &first.sections {
         assert!(!s.files.is_empty() || s.name == "sensitivity", "{} wrote nothing", s.name);
@@ -166,7 +168,7 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
     let before = std::fs::read(out.join("benchmark/benchmark.csv")).unwrap();
     let second = reproduce(&o).unwrap();
     assert_eq!(second.counts.made, 0);
-    assert_eq!(second.counts.found, runs, "{:?}", second.counts);
+    assert_eq!(second.counts.found, expected_runs, "{:?}", second.counts);
     assert_eq!(std::fs::read(out.join("benchmark/benchmark.csv")).unwrap(), before);
     let _ = std::fs::remove_dir_all(&root);
 }

@@ -162,11 +162,10 @@ pub fn train(
     // depends on how work is stolen. The learner's own operations run in a one-thread pool of
     // their own, so that a seed gives the same policy on any machine and beside any other work;
     // the env keeps the global pool (its results do not depend on the thread count).
-    let learner = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .thread_name(|_| "weave-rl-learner".into())
-        .build()
-        .map_err(|e| RlError::Config { field: "threads".into(), why: format!("cannot start the learner's thread: {e}") })?;
+    let learner =
+        rayon::ThreadPoolBuilder::new().num_threads(1).thread_name(|_| "weave-rl-learner".into()).build().map_err(
+            |e| RlError::Config { field: "threads".into(), why: format!("cannot start the learner's thread: {e}") },
+        )?;
     let mut opt_a = optimiser(cfg);
     let mut opt_c = optimiser(cfg);
     let state_path = ck.join("state.json");
@@ -230,7 +229,17 @@ pub fn train(
         let v = learner.install(|| values(&agent, &roll.obs, &device));
         let (adv, rets) = gae(&roll.rewards, &v, &roll.dones, 0.0, cfg.ppo.gamma, cfg.ppo.gae_lambda);
         let stats: UpdateStats = learner.install(|| {
-            update(&mut agent, &mut opt_a, &mut opt_c, &roll, &adv, &rets, &cfg.ppo, &mut rng_for(cfg.seed, e, 3), &device)
+            update(
+                &mut agent,
+                &mut opt_a,
+                &mut opt_c,
+                &roll,
+                &adv,
+                &rets,
+                &cfg.ppo,
+                &mut rng_for(cfg.seed, e, 3),
+                &device,
+            )
         });
         let sum = |j: usize| roll.terms.iter().map(|t| t[j]).sum::<f64>();
         st.log.push(EpisodeLog {

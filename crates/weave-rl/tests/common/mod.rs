@@ -83,4 +83,3 @@ pub fn probe_actions(dir: &Path) -> Vec<f32> {
     let refs: Vec<&[f32]> = obs.iter().map(|o| o.as_slice()).collect();
     p.mean_actions(&refs)
 }
-
