@@ -108,11 +108,10 @@ pub fn shipped_policy_dir(name: &str) -> std::path::PathBuf {
 /// The setting a shipped policy was trained for: its cells per lane and its upper-level period
 /// [s] (from its card), or None when `models/<name>` holds no readable card.
 pub fn shipped_policy_setting(name: &str) -> Option<(u16, f64)> {
-    let text = std::fs::read(shipped_policy_dir(name).join("card.json")).ok()?;
-    let card: serde_json::Value = serde_json::from_slice(&text).ok()?;
-    let cells = u16::try_from(card["layout"]["cells_per_lane"].as_u64()?).ok()?;
-    let period = card["env"]["upper"]["period_s"].as_f64()?;
-    Some((cells, period))
+    let text = std::fs::read(shipped_policy_dir(name).join(weave_rl::store::CARD)).ok()?;
+    let card: weave_rl::PolicyCard = serde_json::from_slice(&text).ok()?;
+    let env: weave_env::EnvConfig = serde_json::from_value(card.env).ok()?;
+    Some((env.cells_per_lane, env.upper.period_s))
 }
 
 /// The controller `name` with a trained upper level (`bilevel-g`, `bilevel-l` over the MPC,

@@ -7,6 +7,7 @@
 //!   and evaluation.
 //! - [`policy`]: the burn-free [`WeightPolicy`] trait (a trained PPO actor implements it in
 //!   `weave-rl`) and [`FixedWeights`] (the conventional weights).
+//! - [`cell_table`]: the per-cell table both mappings fill ([`CellTable`]).
 //! - [`hlc_params`]: the action -> per-cell HLC parameters mapping of HLC-G ([`CellHlcParams`]).
 //! - [`bilevel`]: [`BiLevelController`], a lower level (the MPC, or HLC for HLC-G) with the upper
 //!   level on top.
@@ -16,12 +17,14 @@
 //! `reset`/`step`.
 
 pub mod bilevel;
+pub mod cell_table;
 pub mod hlc_params;
 pub mod observation;
 pub mod policy;
 pub mod weights;
 
 pub use bilevel::{BiLevelController, LowerLevel};
+pub use cell_table::{CellTable, CellValues};
 pub use hlc_params::{CellHlcParams, HLC_PARAMS_PER_CELL, HLC_PARAM_DECADES, HLC_PARAM_NAMES};
 pub use observation::{CellHistory, UpperConfig, UpperConfigError, CELL_FEATURES, JAM_SPACING_M};
 pub use policy::{FixedWeights, WeightPolicy};

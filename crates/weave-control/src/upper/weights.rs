@@ -17,7 +17,8 @@
 //! downstream) is in no cell and uses the conventional weights.
 
 use weave_mpc::formulation::MpcWeights;
-use weave_sim::Road;
+
+use super::cell_table::{CellTable, CellValues};
 
 /// Action components per cell.
 pub const WEIGHTS_PER_CELL: usize = 5;
@@ -50,73 +51,19 @@ pub fn check_action(action: &[f32], cells: usize, names: &[&'static str]) -> Res
     Ok(())
 }
 
-/// The MPC weights of every weaving-zone cell, indexed as [`Road::cell_of`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct CellWeights {
-    cells: Vec<MpcWeights>,
-}
+impl CellValues<WEIGHTS_PER_CELL> for MpcWeights {
+    const NAMES: [&'static str; WEIGHTS_PER_CELL] = WEIGHT_NAMES;
+    const DECADES: [f64; WEIGHTS_PER_CELL] = [WEIGHT_RANGE_DECADES; WEIGHTS_PER_CELL];
 
-fn components(w: &MpcWeights) -> [f64; WEIGHTS_PER_CELL] {
-    [w.effort, w.exit_x, w.exit_y, w.vel, w.acc]
-}
-
-impl CellWeights {
-    /// `base` in every one of `cells` cells.
-    pub fn uniform(cells: usize, base: MpcWeights) -> Self {
-        Self { cells: vec![base; cells] }
+    fn components(&self) -> [f64; WEIGHTS_PER_CELL] {
+        [self.effort, self.exit_x, self.exit_y, self.vel, self.acc]
     }
 
-    /// The weights of `action` (5 per cell) around `base` (module docs).
-    pub fn from_action(action: &[f32], cells: usize, base: MpcWeights) -> Result<Self, ActionError> {
-        check_action(action, cells, &WEIGHT_NAMES)?;
-        let b = components(&base);
-        let scale =
-            |a: f32, j: usize| b[j] * 10f64.powf(f64::from(a).clamp(-WEIGHT_RANGE_DECADES, WEIGHT_RANGE_DECADES));
-        let cells = action
-            .chunks_exact(WEIGHTS_PER_CELL)
-            .map(|a| MpcWeights {
-                effort: scale(a[0], 0),
-                exit_x: scale(a[1], 1),
-                exit_y: scale(a[2], 2),
-                vel: scale(a[3], 3),
-                acc: scale(a[4], 4),
-            })
-            .collect();
-        Ok(Self { cells })
-    }
-
-    /// Number of cells.
-    pub fn len(&self) -> usize {
-        self.cells.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.cells.is_empty()
-    }
-
-    /// Weights of cell `cell`.
-    pub fn cell(&self, cell: usize) -> MpcWeights {
-        self.cells[cell]
-    }
-
-    /// Weights of a CAV on `lane` at `x` [m]: its cell's, or None outside the weaving zone.
-    pub fn at(&self, road: &Road, lane: u8, x: f64) -> Option<MpcWeights> {
-        road.cell_of(lane, x).and_then(|c| self.cells.get(c).copied())
-    }
-
-    /// Component-wise mean over the cells, in [`WEIGHT_NAMES`] order.
-    pub fn mean(&self) -> [f64; WEIGHTS_PER_CELL] {
-        let mut m = [0.0; WEIGHTS_PER_CELL];
-        for w in &self.cells {
-            for (s, c) in m.iter_mut().zip(components(w)) {
-                *s += c;
-            }
-        }
-        m.map(|s| s / self.cells.len().max(1) as f64)
-    }
-
-    /// All weights, cell after cell, in [`WEIGHT_NAMES`] order (for recording and the viewer).
-    pub fn flat(&self) -> Vec<f64> {
-        self.cells.iter().flat_map(components).collect()
+    fn from_components([effort, exit_x, exit_y, vel, acc]: [f64; WEIGHTS_PER_CELL]) -> Self {
+        MpcWeights { effort, exit_x, exit_y, vel, acc }
     }
 }
+
+/// The MPC weights of every weaving-zone cell, indexed as [`weave_sim::Road::cell_of`]
+/// (`CellWeights::from_action(action, cells, conventional)`: module docs).
+pub type CellWeights = CellTable<MpcWeights, WEIGHTS_PER_CELL>;
