@@ -262,3 +262,57 @@ fn settings_name_the_bad_field_and_variants_parse() {
     assert!("plain".parse::<MpcVariant>().unwrap_err().contains("paper, weave"));
     assert_eq!(MpcSettings::default().variant, MpcVariant::Weave);
 }
+
+/// Two CAVs side by side near the speed limit, each bound for the other's lane: one on lane 1
+/// for the off-ramp, one on the auxiliary lane for the mainline, with no other traffic. Each
+/// alone would take the gap ahead of the other and count on the other to drop back; a seeker
+/// does not yield, so they drove alongside to the zone end. The partner that chose first fixes
+/// the order; the other lines up on the complementary side (`SwapSide` in `mpc::exits`).
+#[test]
+fn a_swap_pair_side_by_side_at_speed_both_reach_their_exits() {
+    let mut s = empty(40.0);
+    s.vehicles = vec![veh(1, -100.0, 27.0, "cav", "offramp"), veh(0, -100.5, 27.0, "cav", "mainline")];
+    let mut mpc = controller(MpcVariant::Weave);
+    let mut lanes_at_end = [None, None];
+    let sim = run(s, 5, &mut mpc, |sim, _| {
+        for v in sim.vehicles() {
+            let k = v.id as usize;
+            if k < 2 && v.left_weaving_zone && lanes_at_end[k].is_none() {
+                lanes_at_end[k] = Some(v.lane);
+            }
+        }
+    });
+    assert_eq!(lanes_at_end, [Some(0), Some(1)], "a CAV of the pair missed its exit");
+    assert_eq!(sim.counters().misses, 0);
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+}
+
+/// A CAV on lane 2 bound for the off-ramp (two changes to go, urgent) beside a slowing human
+/// platoon on lane 1, with a human driver close behind it on lane 1: the follower row pushes it
+/// forward, the leader row holds it back. It must not start a change into the short gap it
+/// cannot stop in (the stopping guard's target-lane check): no collision, and while it changes
+/// it always keeps room to stop behind its target-lane leader.
+#[test]
+fn a_cav_does_not_change_into_a_gap_it_cannot_stop_in() {
+    let mut s = empty(30.0);
+    s.drivers.weaving.yield_share = 0.0;
+    s.vehicles = vec![
+        veh(1, 150.0, 12.0, "hv", "mainline"),
+        veh(1, 128.0, 18.0, "hv", "mainline"),
+        veh(2, 116.0, 24.0, "cav", "offramp"),
+        veh(1, 108.0, 21.0, "hv", "mainline"),
+    ];
+    let mut mpc = controller(MpcVariant::Weave);
+    let mut closest = f64::INFINITY;
+    let sim = run(s, 6, &mut mpc, |sim, _| {
+        let vs = sim.vehicles();
+        let Some(cav) = vs.iter().find(|v| v.kind == VehicleKind::Cav) else { return };
+        if let Some(t) = cav.target_lane.filter(|&t| t != cav.lane) {
+            for o in vs.iter().filter(|o| o.lane == t && o.state.x > cav.state.x) {
+                closest = closest.min(o.state.x - cav.state.x - 0.5 * (o.dims.length + cav.dims.length));
+            }
+        }
+    });
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+    assert!(closest > 1.0, "the CAV came within {closest:.2} m of its target-lane leader in mid-change");
+}

@@ -188,21 +188,36 @@ pub const STOPPING_GUARD_MARGIN_M: f64 = 0.5;
 /// can be wrong, so a CAV closing in on a braking leader at low speed can plan to accelerate a
 /// few metres behind it (a collision at 20 %, seed 103, after the leader rows took the planned
 /// speed). If both brake equally hard from now on, the CAV stops behind the leader's stopping
-/// point only if it can brake at b_req = (v^2 - v_L^2) / (2 (s - s_m - v dt)), with s the bumper
-/// gap to its own-lane leader, s_m = `STOPPING_GUARD_MARGIN_M` and one step of reaction. Where
-/// b_req exceeds `STOPPING_GUARD_DECEL`, the CAV's acceleration is capped at -b_req (at most the
-/// fleet's brake). In following at a steady gap b_req is about zero and the guard never acts.
+/// point only if it can brake at b_req ([`stopping_decel`]). Where b_req exceeds
+/// `STOPPING_GUARD_DECEL`, the CAV's acceleration is capped at -b_req (at most the fleet's brake).
+/// The leaders checked are the one on the CAV's own lane and, during a change, the one on the
+/// lane it moves to (a CAV at 60 %, seed 103, accelerated at 3 m/s^2 into a change 12 m behind a
+/// slower human driver on the target lane, pushed forward by the follower row, and hit it). In
+/// following at a steady gap b_req is about zero and the guard never acts.
 fn stopping_guard(view: &WorldView<'_>, slot: usize) -> Option<f64> {
     let me = &view.vehicles[slot];
-    let leader = view.leader(slot, me.lane)?;
+    let target = me.target_lane.filter(|&t| t != me.lane);
+    let b_req = std::iter::once(me.lane)
+        .chain(target)
+        .filter_map(|lane| stopping_decel(view, slot, lane))
+        .fold(0.0, f64::max);
+    (b_req > STOPPING_GUARD_DECEL).then(|| -b_req.min(view.fleet.max_brake))
+}
+
+/// The deceleration b_req = (v^2 - v_L^2) / (2 (s - s_m - v dt)) the CAV in `slot` needs to stop
+/// behind the stopping point of its leader on `lane` if both brake equally hard from now on: s
+/// the bumper gap, s_m = `STOPPING_GUARD_MARGIN_M`, one step of reaction (infinite when there is
+/// no room). None without a leader or when not closing in on it.
+pub(crate) fn stopping_decel(view: &WorldView<'_>, slot: usize, lane: u8) -> Option<f64> {
+    let me = &view.vehicles[slot];
+    let leader = view.leader(slot, lane)?;
     let (s, v_l) = view.gap(slot, leader);
     let v = me.state.speed;
     if v <= v_l {
         return None;
     }
     let room = s - STOPPING_GUARD_MARGIN_M - v * view.dt;
-    let b_req = if room > 1e-3 { (v * v - v_l * v_l) / (2.0 * room) } else { f64::INFINITY };
-    (b_req > STOPPING_GUARD_DECEL).then(|| -b_req.min(view.fleet.max_brake))
+    Some(if room > 1e-3 { (v * v - v_l * v_l) / (2.0 * room) } else { f64::INFINITY })
 }
 
 impl Controller for MpcController {

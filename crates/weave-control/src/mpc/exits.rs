@@ -40,6 +40,10 @@
 //! enter a gap that another CAV claims does not solve the change. A CAV keeps its previous claim
 //! unless another gap is clearly cheaper (factor `CLAIM_HYSTERESIS`), so that it does not hop.
 //!
+//! **Swap partners:** a seeker whose target lane holds a CAV that has already claimed a gap
+//! bounded by the seeker takes the complementary side: behind the partner when the partner goes
+//! ahead of it, ahead of the partner when the partner drops behind it (`SwapSide`).
+//!
 //! **Gap opening (V2V).** The follower F of a claimed gap, when it is a CAV keeping its lane and
 //! the claimant is no more than a car length behind it, lowers its target speed to
 //! v_R + clamp(k_o (s - tau_f v_F), -`open_dv_mps`, 0), where s is the circle clearance from F to
@@ -52,6 +56,7 @@ use std::collections::BTreeMap;
 
 use weave_sim::{Vehicle, VehicleKind, WorldView};
 
+use super::controller::{stopping_decel, STOPPING_GUARD_DECEL};
 use super::settings::{ExitConfig, MpcSettings};
 
 /// A gap: target lane, id of its follower and of its leader (`NO_ID` when absent).
@@ -134,6 +139,9 @@ struct Candidate {
     dv: f64,
     /// Estimated time until the CAV can change into it [s] (infinite: unreachable).
     cost: f64,
+    /// Positions of its follower and leader [m] (infinite where absent).
+    x_follower: f64,
+    x_leader: f64,
 }
 
 /// Circle clearance d_0 = 2 r + margin of the QP [m].
@@ -221,9 +229,60 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
             }
         }
         let id = |v: Option<&Vehicle>| v.map_or(NO_ID, |v| v.id);
-        out.push(Candidate { key: (t, id(f), id(l)), x_target, v_gap, dv, cost });
+        out.push(Candidate {
+            key: (t, id(f), id(l)),
+            x_target,
+            v_gap,
+            dv,
+            cost,
+            x_follower: f.map_or(f64::NEG_INFINITY, |f| f.state.x),
+            x_leader: l.map_or(f64::INFINITY, |l| l.state.x),
+        });
     }
     out
+}
+
+/// Where a seeker may line up relative to a swap partner: a CAV on the seeker's target lane that
+/// has already claimed a gap on the seeker's lane next to the seeker.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum SwapSide {
+    /// No partner: every gap.
+    Any,
+    /// The partner goes ahead of the seeker: only gaps behind the partner (at `x`).
+    Behind(f64),
+    /// The partner goes behind the seeker: only gaps ahead of the partner (at `x`).
+    Ahead(f64),
+}
+
+impl SwapSide {
+    fn admits(self, c: &Candidate) -> bool {
+        match self {
+            SwapSide::Any => true,
+            SwapSide::Behind(x) => c.x_leader <= x,
+            SwapSide::Ahead(x) => c.x_follower >= x,
+        }
+    }
+}
+
+/// The side a seeker `me` bound for lane `t` must take relative to a partner that swaps lanes
+/// with it. Without this, two CAVs side by side that each want the other's lane can both chase
+/// the gap ahead (or both the one behind) and, each counting on the other to drop back, drive
+/// alongside to the zone end: seekers do not yield. The partner chose first (higher urgency);
+/// the seeker takes the complementary gap, and in lining up there it opens the partner's gap.
+fn swap_side(view: &WorldView<'_>, me: &Vehicle, t: u8, claimed: &[(u32, usize, GapKey)]) -> SwapSide {
+    for &(_, slot, (lane, f, l)) in claimed {
+        let partner = &view.vehicles[slot];
+        if partner.lane != t || lane != me.lane {
+            continue;
+        }
+        if f == me.id {
+            return SwapSide::Behind(partner.state.x);
+        }
+        if l == me.id {
+            return SwapSide::Ahead(partner.state.x);
+        }
+    }
+    SwapSide::Any
 }
 
 /// The outcome of [`plan_exits`].
@@ -276,8 +335,11 @@ pub(crate) fn plan_exits(
         let u = plans[k].urgency;
         let prev = previous.get(&me.id);
         let rated = |c: &Candidate| if Some(&c.key) == prev { c.cost * CLAIM_HYSTERESIS } else { c.cost };
-        let best =
-            candidates(view, slot, t, u, s).into_iter().filter(|c| !taken.contains_key(&c.key)).min_by(|a, b| {
+        let side = swap_side(view, me, t, &claimant_of);
+        let best = candidates(view, slot, t, u, s)
+            .into_iter()
+            .filter(|c| !taken.contains_key(&c.key) && side.admits(c))
+            .min_by(|a, b| {
                 let (ra, rb) = (rated(a), rated(b));
                 // Unreachable gaps only when nothing else is left: then the nearest.
                 ra.total_cmp(&rb)
@@ -312,7 +374,10 @@ pub(crate) fn plan_exits(
         };
         let id = |s: Option<usize>| s.map_or(NO_ID, |s| view.vehicles[s].id);
         let key = (t, id(view.follower(slot, t)), id(view.leader(slot, t)));
-        if taken.get(&key).is_some_and(|&c| c != me.id) {
+        // Nor is a change whose target-lane leader the CAV could not stop behind at the stopping
+        // guard's deceleration: the guard would brake it hard in mid-change.
+        let unstoppable = stopping_decel(view, slot, t).is_some_and(|b| b > STOPPING_GUARD_DECEL);
+        if unstoppable || taken.get(&key).is_some_and(|&c| c != me.id) {
             plans[k].change_blocked = true;
         }
     }
