@@ -197,10 +197,8 @@ pub const STOPPING_GUARD_MARGIN_M: f64 = 0.5;
 fn stopping_guard(view: &WorldView<'_>, slot: usize) -> Option<f64> {
     let me = &view.vehicles[slot];
     let target = me.target_lane.filter(|&t| t != me.lane);
-    let b_req = std::iter::once(me.lane)
-        .chain(target)
-        .filter_map(|lane| stopping_decel(view, slot, lane))
-        .fold(0.0, f64::max);
+    let b_req =
+        std::iter::once(me.lane).chain(target).filter_map(|lane| stopping_decel(view, slot, lane)).fold(0.0, f64::max);
     (b_req > STOPPING_GUARD_DECEL).then(|| -b_req.min(view.fleet.max_brake))
 }
 
