@@ -27,6 +27,24 @@ fn run(
     sim
 }
 
+/// Run `spec`, in which vehicle 0 (on lane 1, bound for the off-ramp) and vehicle 1 (on the
+/// auxiliary lane, bound for the mainline) must swap lanes: both must leave the weaving zone on
+/// their destination lanes, without a miss or a collision.
+fn assert_the_pair_swaps(spec: ScenarioSpec, seed: u64, mpc: &mut MpcController) {
+    let mut lanes_at_end = [None, None];
+    let sim = run(spec, seed, mpc, |sim, _| {
+        for v in sim.vehicles() {
+            let k = v.id as usize;
+            if k < 2 && v.left_weaving_zone && lanes_at_end[k].is_none() {
+                lanes_at_end[k] = Some(v.lane);
+            }
+        }
+    });
+    assert_eq!(lanes_at_end, [Some(0), Some(1)], "a vehicle of the pair missed its exit (or never got there)");
+    assert_eq!(sim.counters().misses, 0);
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+}
+
 /// A CAV on lane 1 bound for the off-ramp beside a dense platoon of human drivers on the
 /// auxiliary lane who never yield (a car every 21 m at 22 m/s, bumper gaps too short for the
 /// CAV's safe distances). It must drop back behind the platoon and change before the zone end.
@@ -168,18 +186,7 @@ fn a_standing_swap_pair_does_not_deadlock() {
     let mut s = empty(40.0);
     s.vehicles = vec![veh(1, 411.0, 0.0, "cav", "offramp"), veh(0, 407.0, 0.0, "hv", "mainline")];
     let mut mpc = MpcController::new(MpcSettings::default(), Box::new(EAGER_START));
-    let mut lanes_at_end = [None, None];
-    let sim = run(s, 4, &mut mpc, |sim, _| {
-        for v in sim.vehicles() {
-            let k = v.id as usize;
-            if k < 2 && v.left_weaving_zone && lanes_at_end[k].is_none() {
-                lanes_at_end[k] = Some(v.lane);
-            }
-        }
-    });
-    assert_eq!(lanes_at_end, [Some(0), Some(1)], "a vehicle of the pair missed its exit (or never got there)");
-    assert_eq!(sim.counters().misses, 0);
-    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+    assert_the_pair_swaps(s, 4, &mut mpc);
 }
 
 /// A CAV on lane 1 starts 3 m (bumper to bumper) behind a vehicle driving at a steady 25 m/s, as
@@ -273,18 +280,7 @@ fn a_swap_pair_side_by_side_at_speed_both_reach_their_exits() {
     let mut s = empty(40.0);
     s.vehicles = vec![veh(1, -100.0, 27.0, "cav", "offramp"), veh(0, -100.5, 27.0, "cav", "mainline")];
     let mut mpc = controller(MpcVariant::Weave);
-    let mut lanes_at_end = [None, None];
-    let sim = run(s, 5, &mut mpc, |sim, _| {
-        for v in sim.vehicles() {
-            let k = v.id as usize;
-            if k < 2 && v.left_weaving_zone && lanes_at_end[k].is_none() {
-                lanes_at_end[k] = Some(v.lane);
-            }
-        }
-    });
-    assert_eq!(lanes_at_end, [Some(0), Some(1)], "a CAV of the pair missed its exit");
-    assert_eq!(sim.counters().misses, 0);
-    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+    assert_the_pair_swaps(s, 5, &mut mpc);
 }
 
 /// A CAV on lane 2 bound for the off-ramp (two changes to go, urgent) beside a slowing human
