@@ -39,6 +39,8 @@
 //! lane and the ids of F and L, goes to at most one CAV per step. A CAV whose change QP would
 //! enter a gap that another CAV claims does not solve the change. A CAV keeps its previous claim
 //! unless another gap is clearly cheaper (factor `CLAIM_HYSTERESIS`), so that it does not hop.
+//! Nor does a CAV start a change whose target-lane leader it could not stop behind at the
+//! stopping guard's deceleration (`controller::stopping_decel`).
 //!
 //! **Swap partners:** a seeker whose target lane holds a CAV that has already claimed a gap
 //! bounded by the seeker takes the complementary side: behind the partner when the partner goes
