@@ -56,6 +56,10 @@ pub struct BenchMpcArgs {
     /// Do not carry the active bounds from one solve of a stream to the next (for comparison).
     #[arg(long)]
     pub structured_no_carry: bool,
+    /// How near an answer must stay to a safety row that had to be added back for the row to
+    /// be kept in the next solve of the stream [m] (its default 2; 0 turns this off).
+    #[arg(long, default_value_t = 2.0)]
+    pub structured_sticky_margin: f64,
 }
 
 fn q(v: &mut [f64], p: f64) -> f64 {
@@ -89,14 +93,19 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
     st_settings.prune_margin = a.structured_prune_margin;
     st_settings.bound_prune_fraction = a.structured_bound_fraction;
     st_settings.carry_active_bounds = !a.structured_no_carry;
+    st_settings.sticky_margin = a.structured_sticky_margin;
     st_settings.validate().map_err(anyhow::Error::msg)?;
     let mut streams: std::collections::BTreeMap<u64, StructuredSolver> = std::collections::BTreeMap::new();
     let mut iters: Vec<f64> = Vec::new();
+    // Time and iterations of the QPs answered by one solve, of those that needed a re-solve
+    // (a left-out row violated by the first answer), and of the first solve of each stream.
+    let mut by_kind: [(Vec<f64>, Vec<f64>); 3] = Default::default();
     let (mut tc, mut ts) = (Vec::new(), Vec::new());
     let mut worst_u_cl = 0.0f64;
     let (mut worst_obj, mut worst_u, mut worst_u_tight, mut verdicts, mut solved) =
         (0.0f64, 0.0f64, 0.0f64, 0usize, 0usize);
     for (stream, p) in &problems {
+        let first = !streams.contains_key(stream);
         let st = streams.entry(*stream).or_insert_with(|| {
             let mut s = StructuredSolver::default();
             s.settings = st_settings;
@@ -111,10 +120,15 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
         }
         let mut rb = None;
         if which != "clarabel" {
+            let before = st.resolves;
             let t = Instant::now();
             let r = st.solve(&qp);
-            ts.push(t.elapsed().as_secs_f64() * 1e6);
+            let us = t.elapsed().as_secs_f64() * 1e6;
+            ts.push(us);
             iters.push(f64::from(r.iterations));
+            let kind = if first { 2 } else { usize::from(st.resolves > before) };
+            by_kind[kind].0.push(us);
+            by_kind[kind].1.push(f64::from(r.iterations));
             rb = Some(r);
         }
         if let (Some(ra), Some(rb)) = (ra, rb) {
@@ -156,6 +170,19 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
             q(&mut iters, 0.99),
             streams.values().map(|s| s.resolves).sum::<u64>()
         );
+        let names = ["solved once", "re-solved", "first of a stream"];
+        for ((t, it), name) in by_kind.iter_mut().zip(names) {
+            if !t.is_empty() {
+                println!(
+                    "  {name}: {} QPs, median {:.0} / p99 {:.0} us, iterations median {:.0} / p99 {:.0}",
+                    t.len(),
+                    q(t, 0.5),
+                    q(t, 0.99),
+                    q(it, 0.5),
+                    q(it, 0.99)
+                );
+            }
+        }
     }
     if which == "both" {
         println!("ratio clarabel / structured (median): {:.1}x", mc / ms);

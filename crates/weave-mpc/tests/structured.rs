@@ -282,11 +282,49 @@ fn carrying_the_last_answer_keeps_the_optimum_and_saves_re_solves() {
 }
 
 #[test]
+fn keeping_the_rows_that_came_back_keeps_the_optimum_and_saves_re_solves() {
+    // The random sequences of consecutive steps, solved by objects with the carry, with and
+    // without keeping the safety rows that had to be added back: the same optima, fewer
+    // re-solves with it.
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let mut plain = StructuredSolver::default();
+    plain.settings.sticky_margin = 0.0;
+    let mut sticky = StructuredSolver::default();
+    assert!(sticky.settings.sticky_margin > 0.0, "on by default");
+    let mut compared = 0;
+    for seq in 0..16 {
+        let mut p = random_problem(&mut rng);
+        for step in 0..12 {
+            let (qp, _) = build(&p);
+            let (a, b) = (sticky.solve(&qp), plain.solve(&qp));
+            assert_eq!(a.status.is_usable(), b.status.is_usable(), "sequence {seq} step {step}");
+            if a.status.is_usable() {
+                let rel = (a.objective - b.objective).abs() / (1.0 + b.objective.abs());
+                assert!(rel <= 1e-8, "sequence {seq} step {step}: objectives {} vs {}", a.objective, b.objective);
+                assert!(qp.max_violation(&a.x) <= 1e-6, "sequence {seq} step {step}");
+                compared += 1;
+            }
+            p = next_step(&p, &mut rng);
+        }
+    }
+    eprintln!("{compared} solved; re-solves: {} keeping the rows, {} without", sticky.resolves, plain.resolves);
+    assert!(compared >= 150, "{compared} solved");
+    assert!(
+        sticky.resolves < plain.resolves,
+        "re-solves: {} keeping the rows, {} without",
+        sticky.resolves,
+        plain.resolves
+    );
+}
+
+#[test]
 fn bad_settings_name_the_field() {
     use weave_mpc::solvers::structured::StructuredSettings;
     assert!(StructuredSettings::default().validate().is_ok());
     let bad = StructuredSettings { eps: 0.0, ..Default::default() };
     assert!(bad.validate().unwrap_err().field == "eps");
+    let bad = StructuredSettings { sticky_margin: -1.0, ..Default::default() };
+    assert!(bad.validate().unwrap_err().field == "sticky_margin");
     let bad = StructuredSettings { bound_prune_fraction: f64::NAN, ..Default::default() };
     assert!(bad.validate().unwrap_err().field == "bound_prune_fraction");
     let bad = StructuredSettings { max_iter: 0, ..Default::default() };

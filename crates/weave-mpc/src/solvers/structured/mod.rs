@@ -34,6 +34,8 @@ mod ipm;
 mod newton;
 mod parse;
 
+use std::sync::{Arc, Mutex};
+
 use parse::{Parsed, Plan, RowKind};
 
 use crate::qp::{QpProblem, QpSolution, QpSolver, QpStatus};
@@ -74,6 +76,14 @@ pub struct StructuredSettings {
     /// Keeping a row never changes the optimum; it changes the iterates, and so the last digits
     /// of an answer (docs/structured-solver.md).
     pub carry_active_bounds: bool,
+    /// With the carry on: a safety row that had to be added back (its relaxation's answer
+    /// violated it) is kept from the start of the next solve of the same object, one stage
+    /// earlier (the horizon moves on by a step), for as long as the answers come within this
+    /// distance of it [m] (2; 0 turns it off). In dense traffic the relaxation without a
+    /// neighbour's rows can plan straight into that neighbour, step after step, while the
+    /// shifted last answer keeps well clear of it (docs/structured-solver.md); keeping what
+    /// had to come back saves those re-solves.
+    pub sticky_margin: f64,
 }
 
 impl Default for StructuredSettings {
@@ -86,6 +96,7 @@ impl Default for StructuredSettings {
             prune_margin: 1.0,
             bound_prune_fraction: 0.3,
             carry_active_bounds: true,
+            sticky_margin: 2.0,
         }
     }
 }
@@ -99,7 +110,8 @@ impl StructuredSettings {
         check(self.input_tol >= 0.0, "input_tol", "must be >= 0")?;
         check(self.max_iter >= 1, "max_iter", "must be at least 1")?;
         check(!self.prune_margin.is_nan(), "prune_margin", "must be a number")?;
-        check(self.bound_prune_fraction >= 0.0, "bound_prune_fraction", "must be >= 0")
+        check(self.bound_prune_fraction >= 0.0, "bound_prune_fraction", "must be >= 0")?;
+        check(self.sticky_margin >= 0.0, "sticky_margin", "must be >= 0")
     }
 }
 
@@ -112,7 +124,7 @@ pub struct StructuredSolver {
     /// Buffers of the iteration, kept between solves.
     ws: ipm::Workspace,
     /// The structure of the last sparsity pattern seen, and the buffer its QPs are read into.
-    plan: Option<Plan>,
+    plan: Option<Arc<Plan>>,
     full: Parsed,
     /// Whether `full` holds a problem the plan filled (then only its numbers are rewritten).
     full_ready: bool,
@@ -122,6 +134,9 @@ pub struct StructuredSolver {
     carried: Families,
     /// The inputs of the last answer, by stage (1..=P).
     last_u: Vec<[f64; 2]>,
+    /// Safety rows (stage t, slack l at t k + l) that the last answer needed back (or kept for
+    /// that reason), and that it came within `sticky_margin` of.
+    sticky: Vec<bool>,
 }
 
 /// A flag per bounded variable (inputs 0-1, states 2-5) and direction (lower, upper).
@@ -306,6 +321,33 @@ impl StructuredSolver {
     }
 }
 
+/// The plans read so far, shared by every solver object of the process. In the loop each CAV
+/// and lane option has its own object, and a new one would otherwise read the structure of a
+/// pattern it has never seen, which costs several solves (docs/structured-solver.md); a plan
+/// depends on the pattern only, so sharing it changes no answer.
+static SHARED_PLANS: Mutex<Vec<Arc<Plan>>> = Mutex::new(Vec::new());
+
+/// How many patterns the shared plans keep (the oldest goes first); the MPC has one pattern
+/// per horizon and neighbour count.
+const SHARED_PLAN_LIMIT: usize = 32;
+
+/// A plan of `qp`'s pattern that some object has read already.
+fn shared_plan(qp: &QpProblem) -> Option<Arc<Plan>> {
+    SHARED_PLANS.lock().ok()?.iter().find(|pl| pl.matches(qp)).cloned()
+}
+
+/// Share a plan just read.
+fn share_plan(plan: Plan) -> Arc<Plan> {
+    let plan = Arc::new(plan);
+    if let Ok(mut plans) = SHARED_PLANS.lock() {
+        if plans.len() >= SHARED_PLAN_LIMIT {
+            plans.remove(0);
+        }
+        plans.push(Arc::clone(&plan));
+    }
+    plan
+}
+
 impl QpSolver for StructuredSolver {
     fn name(&self) -> &str {
         "structured"
@@ -317,7 +359,11 @@ impl QpSolver for StructuredSolver {
         self.full_ready = false;
         let cached = self.plan.as_ref().filter(|pl| pl.matches(qp)).map(|pl| pl.fill_into(qp, &mut full, fresh));
         if !matches!(cached, Some(Ok(()))) {
-            match Plan::new(qp).and_then(|pl| Ok((pl.fill(qp)?, pl))) {
+            let plan = match shared_plan(qp) {
+                Some(pl) => Ok(pl),
+                None => Plan::new(qp).map(share_plan),
+            };
+            match plan.and_then(|pl| Ok((pl.fill(qp)?, pl))) {
                 Ok((p, pl)) => {
                     self.plan = Some(pl);
                     full = p;
@@ -348,6 +394,8 @@ impl StructuredSolver {
             .map(|r| !matches!(full.rows[r], RowKind::Safety { .. }) || free_slack[r] <= self.settings.prune_margin)
             .collect();
         prune_bounds(full, &free_slack, self.settings.bound_prune_fraction, &mut keep);
+        // Safety rows kept from the sticky carry or added back in this solve.
+        let mut revisit = vec![false; full.rows.len()];
         if self.settings.carry_active_bounds {
             keep_families(full, &self.carried, &mut keep);
             // The last answer shifted by one step predicts this one better than the free
@@ -369,9 +417,23 @@ impl StructuredSolver {
                     }
                 }
             }
+            // Safety rows that had to be added back at the last step (or were kept for that
+            // reason and stayed near): stage t + 1 there is stage t here.
+            if self.sticky.len() == (full.h + 1) * full.k {
+                for r in 0..full.rows.len() {
+                    if let (false, RowKind::Safety { t, k: l, .. }) = (keep[r], full.rows[r]) {
+                        let next = (t + 1).min(full.h);
+                        if self.sticky[next * full.k + l] || self.sticky[t * full.k + l] {
+                            keep[r] = true;
+                            revisit[r] = true;
+                        }
+                    }
+                }
+            }
         }
         self.carried = [[false; 2]; 6];
         self.last_u.clear();
+        self.sticky.clear();
         let mut iterations = 0;
         loop {
             let mut sub = std::mem::take(&mut self.sub);
@@ -388,6 +450,7 @@ impl StructuredSolver {
                 if !keep[r] && row_value(full, r, &u, &xs, &iota) > full.rhs[r] + 1e-9 * (1.0 + full.rhs[r].abs()) {
                     keep[r] = true;
                     added = true;
+                    revisit[r] = true;
                     if let Some((_, v, up)) = bound_of(&full.rows[r]) {
                         families[v][usize::from(up)] = true;
                     }
@@ -406,6 +469,16 @@ impl StructuredSolver {
                         let value = row_value(full, r, &u, &xs, &iota);
                         if full.rhs[r] - value <= ACTIVE_TOL * (1.0 + full.rhs[r].abs()) {
                             self.carried[v][usize::from(up)] = true;
+                        }
+                    }
+                }
+                // Remember the safety rows that had to come back and that the answer stays near.
+                if self.settings.carry_active_bounds && self.settings.sticky_margin > 0.0 {
+                    self.sticky.resize((full.h + 1) * full.k, false);
+                    for r in 0..full.rows.len() {
+                        if let (true, RowKind::Safety { t, k: l, .. }) = (revisit[r], full.rows[r]) {
+                            let slack = full.rhs[r] - row_value(full, r, &u, &xs, &zero_iota);
+                            self.sticky[t * full.k + l] |= slack <= self.settings.sticky_margin;
                         }
                     }
                 }
