@@ -10,10 +10,12 @@
 //! a step of 0.99 of the distance to the boundary ([`ipm`]).
 //!
 //! Before the iteration ([`parse`]) the QP is read into its stages (the structure once per
-//! sparsity pattern, then only the numbers), and rows far from active are left out: safety rows
-//! that hold along the free response by more than `prune_margin`, and bound rows the free
-//! response keeps far inside their box. Left-out rows violated by the answer are added back and
-//! the problem solved again, so the optimum is the full problem's.
+//! sparsity pattern and process, then only the numbers), and rows far from active are left out:
+//! safety rows that hold along the free response by more than `prune_margin`, and bound rows the
+//! free response keeps far inside their box. Left-out rows violated by the answer are added back
+//! and the problem solved again, so the optimum is the full problem's. With the carry, an object
+//! keeps from its last answer the bounds that bound, the rows the shifted last inputs come near,
+//! and the safety rows that had to be added back (`sticky_margin`).
 //!
 //! Termination: primal residual <= e (1 + max |d|), reduced dual residual
 //! <= e (1 + max(|grad f|, |C' lambda|)), complementarity s' lambda <= e (1 + |f|), with
