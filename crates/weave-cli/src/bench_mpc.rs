@@ -60,6 +60,10 @@ pub struct BenchMpcArgs {
     /// be kept in the next solve of the stream [m] (its default 2; 0 turns this off).
     #[arg(long, default_value_t = 2.0)]
     pub structured_sticky_margin: f64,
+    /// Do not try the last answer's active set, shifted by a step, before the interior-point
+    /// iteration (for comparison).
+    #[arg(long)]
+    pub structured_no_guess: bool,
 }
 
 fn q(v: &mut [f64], p: f64) -> f64 {
@@ -94,6 +98,7 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
     st_settings.bound_prune_fraction = a.structured_bound_fraction;
     st_settings.carry_active_bounds = !a.structured_no_carry;
     st_settings.sticky_margin = a.structured_sticky_margin;
+    st_settings.active_set_guess = !a.structured_no_guess;
     st_settings.validate().map_err(anyhow::Error::msg)?;
     let mut streams: std::collections::BTreeMap<u64, StructuredSolver> = std::collections::BTreeMap::new();
     let mut iters: Vec<f64> = Vec::new();
@@ -170,6 +175,8 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
             q(&mut iters, 0.99),
             streams.values().map(|s| s.resolves).sum::<u64>()
         );
+        let (tried, hits) = streams.values().fold((0u64, 0u64), |(t, h), s| (t + s.guesses, h + s.guess_hits));
+        println!("active-set guesses: {hits} of {tried} answered the QP (the rest went on to the iteration)");
         let names = ["solved once", "re-solved", "first of a stream"];
         for ((t, it), name) in by_kind.iter_mut().zip(names) {
             if !t.is_empty() {

@@ -318,6 +318,68 @@ fn keeping_the_rows_that_came_back_keeps_the_optimum_and_saves_re_solves() {
 }
 
 #[test]
+fn guessing_the_active_set_keeps_the_optimum_and_answers_most_steps() {
+    // Sequences of consecutive steps, solved by objects with and without the active-set guess
+    // (the last answer's active rows, one stage on): the same optima within the solver's
+    // tolerance, first inputs as close to Clarabel's at 1e-10 as without the guess, many steps
+    // answered by the guess alone, and the same bytes from a second object fed the same steps.
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let mut guess = StructuredSolver::default();
+    assert!(guess.settings.active_set_guess && guess.settings.carry_active_bounds, "on by default");
+    let mut plain = StructuredSolver::default();
+    plain.settings.active_set_guess = false;
+    let mut tight = ClarabelSolver::with_tolerance(1e-10);
+    let (mut compared, mut worst, mut worst_plain) = (0, 0.0f64, 0.0f64);
+    let mut runs: Vec<Vec<u64>> = Vec::new();
+    for seq in 0..12 {
+        let mut p = random_problem(&mut rng);
+        let mut again = StructuredSolver::default();
+        let mut bits = Vec::new();
+        for step in 0..12 {
+            let (qp, lay) = build(&p);
+            let (a, b) = (guess.solve(&qp), plain.solve(&qp));
+            bits.extend(again.solve(&qp).x.iter().map(|v| v.to_bits()));
+            assert_eq!(a.status.is_usable(), b.status.is_usable(), "sequence {seq} step {step}");
+            if a.status.is_usable() {
+                let rel = (a.objective - b.objective).abs() / (1.0 + b.objective.abs());
+                assert!(rel <= 1e-8, "sequence {seq} step {step}: objectives {} vs {}", a.objective, b.objective);
+                assert!(qp.max_violation(&a.x) <= 1e-6, "sequence {seq} step {step}");
+                let r = tight.solve(&qp);
+                assert!(r.status.is_usable(), "sequence {seq} step {step}: clarabel {:?}", r.status);
+                let du = |x: &[f64]| (0..2).map(|k| (x[lay.u(0, k)] - r.x[lay.u(0, k)]).abs()).fold(0.0, f64::max);
+                worst = worst.max(du(&a.x));
+                worst_plain = worst_plain.max(du(&b.x));
+                compared += 1;
+            }
+            p = next_step(&p, &mut rng);
+        }
+        runs.push(bits);
+    }
+    eprintln!(
+        "{compared} solved; {} of {} guesses answered; first input vs clarabel 1e-10: {worst:.2e} with the guess, {worst_plain:.2e} without",
+        guess.guess_hits, guess.guesses
+    );
+    assert!(compared >= 100, "{compared} solved");
+    assert_eq!(plain.guesses, 0, "the guess is off");
+    // These random sequences jump more from step to step than traffic does (the recorded sets
+    // of docs/structured-solver.md: 96-98 % answered); a fifth is the floor here.
+    assert!(5 * guess.guess_hits >= guess.guesses && guess.guesses >= 100, "{} of {}", guess.guess_hits, guess.guesses);
+    assert!(worst <= worst_plain.max(1e-4), "first input {worst} from clarabel's, {worst_plain} without the guess");
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    for (seq, bits) in runs.iter().enumerate() {
+        let mut p = random_problem(&mut rng);
+        let mut again = StructuredSolver::default();
+        let mut b2 = Vec::new();
+        for _ in 0..12 {
+            let (qp, _) = build(&p);
+            b2.extend(again.solve(&qp).x.iter().map(|v| v.to_bits()));
+            p = next_step(&p, &mut rng);
+        }
+        assert_eq!(&b2, bits, "sequence {seq} is not deterministic");
+    }
+}
+
+#[test]
 fn bad_settings_name_the_field() {
     use weave_mpc::solvers::structured::StructuredSettings;
     assert!(StructuredSettings::default().validate().is_ok());

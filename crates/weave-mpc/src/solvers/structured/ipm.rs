@@ -21,42 +21,42 @@ pub(super) struct Workspace {
     pub u: Vec<[f64; 2]>,
     pub x: Vec<[f64; 4]>,
     pub iota: Vec<f64>,
-    s: Vec<f64>,
-    lam: Vec<f64>,
+    pub(super) s: Vec<f64>,
+    pub(super) lam: Vec<f64>,
     /// Row residual C z + s - d, weight lambda / s, and the complementarity target over s.
-    ri: Vec<f64>,
-    inv_s: Vec<f64>,
-    w: Vec<f64>,
-    rcs: Vec<f64>,
+    pub(super) ri: Vec<f64>,
+    pub(super) inv_s: Vec<f64>,
+    pub(super) w: Vec<f64>,
+    pub(super) rcs: Vec<f64>,
     /// Row steps of the current direction and of the affine one.
-    ds: Vec<f64>,
-    dl: Vec<f64>,
-    ds_a: Vec<f64>,
-    dl_a: Vec<f64>,
+    pub(super) ds: Vec<f64>,
+    pub(super) dl: Vec<f64>,
+    pub(super) ds_a: Vec<f64>,
+    pub(super) dl_a: Vec<f64>,
     /// d - C z at the starting point (for the infeasibility certificate).
-    d0: Vec<f64>,
+    pub(super) d0: Vec<f64>,
     /// Objective gradient, C' lambda, a right-hand side, and a refinement residual.
-    f: Grad,
-    ct: Grad,
-    g: Grad,
-    e: Grad,
-    factor: Factor,
-    step: Step,
-    corr: Step,
-    best_u: Vec<[f64; 2]>,
-    best_iota: Vec<f64>,
-    csr: Csr,
+    pub(super) f: Grad,
+    pub(super) ct: Grad,
+    pub(super) g: Grad,
+    pub(super) e: Grad,
+    pub(super) factor: Factor,
+    pub(super) step: Step,
+    pub(super) corr: Step,
+    pub(super) best_u: Vec<[f64; 2]>,
+    pub(super) best_iota: Vec<f64>,
+    pub(super) csr: Csr,
     /// Flat primal vector, a flat C' m, a row product, row multipliers.
-    zf: Vec<f64>,
-    gf: Vec<f64>,
-    cz: Vec<f64>,
-    mult: Vec<f64>,
+    pub(super) zf: Vec<f64>,
+    pub(super) gf: Vec<f64>,
+    pub(super) cz: Vec<f64>,
+    pub(super) mult: Vec<f64>,
 }
 
 /// The inequality rows in compressed sparse row form over the flat, stage-indexed vector
 /// [u | x | iota]: u_t[i] at 2t + i, x_t[i] at 2(P+1) + 4t + i, iota_t[l] at 6(P+1) + t k + l.
 #[derive(Clone, Debug, Default)]
-struct Csr {
+pub(super) struct Csr {
     start: Vec<u32>,
     col: Vec<u32>,
     val: Vec<f64>,
@@ -65,7 +65,7 @@ struct Csr {
 }
 
 impl Csr {
-    fn build(&mut self, p: &Parsed) {
+    pub(super) fn build(&mut self, p: &Parsed) {
         let (h, k) = (p.h, p.k);
         let (ox, oi) = (2 * (h + 1), 6 * (h + 1));
         self.n = oi + (h + 1) * k;
@@ -94,7 +94,7 @@ impl Csr {
     }
 
     /// out = C z.
-    fn mul(&self, z: &[f64], out: &mut [f64]) {
+    pub(super) fn mul(&self, z: &[f64], out: &mut [f64]) {
         for (r, o) in out.iter_mut().enumerate() {
             let (a, b) = (self.start[r] as usize, self.start[r + 1] as usize);
             *o = self.col[a..b].iter().zip(&self.val[a..b]).map(|(&c, v)| v * z[c as usize]).sum();
@@ -102,7 +102,7 @@ impl Csr {
     }
 
     /// out = C' m.
-    fn mul_t(&self, m: &[f64], out: &mut Vec<f64>) {
+    pub(super) fn mul_t(&self, m: &[f64], out: &mut Vec<f64>) {
         out.clear();
         out.resize(self.n, 0.0);
         for (r, &mr) in m.iter().enumerate() {
@@ -115,7 +115,7 @@ impl Csr {
 }
 
 /// The flat vector [u | x | iota].
-fn flatten(u: &[[f64; 2]], x: &[[f64; 4]], iota: &[f64], out: &mut Vec<f64>) {
+pub(super) fn flatten(u: &[[f64; 2]], x: &[[f64; 4]], iota: &[f64], out: &mut Vec<f64>) {
     out.clear();
     out.extend_from_slice(u.as_flattened());
     out.extend_from_slice(x.as_flattened());
@@ -123,7 +123,7 @@ fn flatten(u: &[[f64; 2]], x: &[[f64; 4]], iota: &[f64], out: &mut Vec<f64>) {
 }
 
 /// g = base + the flat vector v split into stages.
-fn set_sum(g: &mut Grad, base: &Grad, v: &[f64]) {
+pub(super) fn set_sum(g: &mut Grad, base: &Grad, v: &[f64]) {
     let (nu, nx) = (base.u.len() * 2, base.x.len() * 4);
     g.u.clear();
     g.u.extend(base.u.iter().zip(v[..nu].chunks_exact(2)).map(|(b, c)| [b[0] + c[0], b[1] + c[1]]));

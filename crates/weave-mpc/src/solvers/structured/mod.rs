@@ -32,13 +32,16 @@
 // Index loops over small fixed-size blocks read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+mod active;
 mod ipm;
 mod newton;
 mod parse;
+mod rows;
 
 use std::sync::{Arc, Mutex};
 
 use parse::{Parsed, Plan, RowKind};
+use rows::{Families, RowTable};
 
 use crate::qp::{QpProblem, QpSolution, QpSolver, QpStatus};
 use crate::setting_error::{check, SettingError};
@@ -86,6 +89,12 @@ pub struct StructuredSettings {
     /// shifted last answer keeps well clear of it (docs/structured-solver.md); keeping what
     /// had to come back saves those re-solves.
     pub sticky_margin: f64,
+    /// With the carry on: before the interior-point iteration, try the rows that were active
+    /// at the last answer, shifted by one step, as the active set (true): solve that
+    /// equality-constrained problem directly and keep the answer only when it satisfies the
+    /// KKT conditions of the whole problem (docs/structured-solver.md). A wrong guess costs
+    /// about one iteration and changes nothing; a right one replaces the iteration.
+    pub active_set_guess: bool,
 }
 
 impl Default for StructuredSettings {
@@ -99,6 +108,7 @@ impl Default for StructuredSettings {
             bound_prune_fraction: 0.3,
             carry_active_bounds: true,
             sticky_margin: 2.0,
+            active_set_guess: true,
         }
     }
 }
@@ -123,6 +133,9 @@ pub struct StructuredSolver {
     pub settings: StructuredSettings,
     /// Solves repeated because a left-out safety row was violated.
     pub resolves: u64,
+    /// Solves that tried the guessed active set, and those it answered.
+    pub guesses: u64,
+    pub guess_hits: u64,
     /// Buffers of the iteration, kept between solves.
     ws: ipm::Workspace,
     /// The structure of the last sparsity pattern seen, and the buffer its QPs are read into.
@@ -139,10 +152,10 @@ pub struct StructuredSolver {
     /// Safety rows (stage t, slack l at t k + l) that the last answer needed back (or kept for
     /// that reason), and that it came within `sticky_margin` of.
     sticky: Vec<bool>,
+    /// Rows of the full problem active at the last answer (multiplier above slack).
+    last_active: Vec<bool>,
+    scratch: Scratch,
 }
-
-/// A flag per bounded variable (inputs 0-1, states 2-5) and direction (lower, upper).
-type Families = [[bool; 2]; 6];
 
 /// x_t = A x_{t-1} + B u_{t-1} + c from x_0 = 0 (the measured state sits in c_1).
 fn forward_into(p: &Parsed, u: &[[f64; 2]], x: &mut Vec<[f64; 4]>) {
@@ -155,12 +168,6 @@ fn forward_into(p: &Parsed, u: &[[f64; 2]], x: &mut Vec<[f64; 4]>) {
             (0..4).map(|l| s.a[i][l] * prev[l]).sum::<f64>() + s.b[i][0] * u[t][0] + s.b[i][1] * u[t][1] + s.c[i]
         });
     }
-}
-
-fn forward(p: &Parsed, u: &[[f64; 2]]) -> Vec<[f64; 4]> {
-    let mut x = Vec::new();
-    forward_into(p, u, &mut x);
-    x
 }
 
 #[inline]
@@ -373,118 +380,184 @@ impl QpSolver for StructuredSolver {
                 Err(_) => return Self::fail(qp, QpStatus::Failed, 0),
             }
         }
-        let sol = self.solve_full(qp, &full);
+        let plan = self.plan.clone().expect("a plan was read");
+        let sol = self.solve_full(qp, &full, &plan.table);
         self.full = full;
         self.full_ready = true;
         sol
     }
 }
 
+/// Per-row and per-stage buffers of [`StructuredSolver::solve_full`], kept between solves.
+#[derive(Clone, Debug, Default)]
+struct Scratch {
+    zero_u: Vec<[f64; 2]>,
+    zero_iota: Vec<f64>,
+    /// The free response, and the last inputs shifted by one step with their states.
+    free: Vec<[f64; 4]>,
+    shifted: Vec<[f64; 2]>,
+    xs: Vec<[f64; 4]>,
+    free_slack: Vec<f64>,
+    keep: Vec<bool>,
+    revisit: Vec<bool>,
+    guess: Vec<bool>,
+    /// The answer in the full problem's stage vectors.
+    u: Vec<[f64; 2]>,
+    x: Vec<[f64; 4]>,
+    iota: Vec<f64>,
+}
+
+fn reset<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
+    v.clear();
+    v.resize(n, value);
+}
+
 impl StructuredSolver {
-    fn solve_full(&mut self, qp: &QpProblem, full: &Parsed) -> QpSolution {
+    fn solve_full(&mut self, qp: &QpProblem, full: &Parsed, table: &RowTable) -> QpSolution {
+        let (h, k, m) = (full.h, full.k, full.rows.len());
+        let mut sc = std::mem::take(&mut self.scratch);
+        reset(&mut sc.zero_u, h + 1, [0.0; 2]);
+        reset(&mut sc.zero_iota, (h + 1) * k, 0.0);
         // Leave out the safety rows that hold by more than `prune_margin` along the free response
         // (inputs zero); after the solve every left-out row is checked (with its slack at zero)
         // and the violated ones are added back for another solve, until none is violated. A
         // left-out row that holds has an inactive, zero slack at the full problem's optimum too,
-        // so the optimum is the full problem's.
-        let free = forward(full, &vec![[0.0; 2]; full.h + 1]);
-        let zero_iota = vec![0.0; (full.h + 1) * full.k];
-        let zero_u = vec![[0.0; 2]; full.h + 1];
-        let free_slack: Vec<f64> =
-            (0..full.rows.len()).map(|r| full.rhs[r] - row_value(full, r, &zero_u, &free, &zero_iota)).collect();
-        let mut keep: Vec<bool> = (0..full.rows.len())
-            .map(|r| !matches!(full.rows[r], RowKind::Safety { .. }) || free_slack[r] <= self.settings.prune_margin)
-            .collect();
-        prune_bounds(full, &free_slack, self.settings.bound_prune_fraction, &mut keep);
+        // so the optimum is the full problem's. (A slack's sign row goes with its safety row.)
+        forward_into(full, &sc.zero_u, &mut sc.free);
+        reset(&mut sc.free_slack, m, 0.0);
+        reset(&mut sc.keep, m, true);
+        for r in 0..m {
+            if !matches!(full.rows[r], RowKind::Iota { .. }) {
+                let slack = full.rhs[r] - row_value(full, r, &sc.zero_u, &sc.free, &sc.zero_iota);
+                sc.free_slack[r] = slack;
+                if matches!(full.rows[r], RowKind::Safety { .. }) {
+                    sc.keep[r] = slack <= self.settings.prune_margin;
+                }
+            }
+        }
+        table.prune_bounds(&sc.free_slack, self.settings.bound_prune_fraction, &mut sc.keep);
         // Safety rows kept from the sticky carry or added back in this solve.
-        let mut revisit = vec![false; full.rows.len()];
-        if self.settings.carry_active_bounds {
-            keep_families(full, &self.carried, &mut keep);
+        reset(&mut sc.revisit, m, false);
+        let carry = self.settings.carry_active_bounds;
+        if carry {
+            table.keep_families(&self.carried, &mut sc.keep);
             // The last answer shifted by one step predicts this one better than the free
             // response: keep the safety rows within the margin along it, and the rows it meets.
-            if self.last_u.len() == full.h + 1 {
-                let mut shifted = self.last_u.clone();
-                shifted.rotate_left(1);
-                shifted[0] = [0.0; 2];
-                shifted[full.h] = shifted[full.h - 1];
-                let xs = forward(full, &shifted);
-                for r in 0..full.rows.len() {
-                    if !keep[r] {
-                        let slack = full.rhs[r] - row_value(full, r, &shifted, &xs, &zero_iota);
+            if self.last_u.len() == h + 1 {
+                sc.shifted.clone_from(&self.last_u);
+                sc.shifted.rotate_left(1);
+                sc.shifted[0] = [0.0; 2];
+                sc.shifted[h] = sc.shifted[h - 1];
+                forward_into(full, &sc.shifted, &mut sc.xs);
+                for r in 0..m {
+                    if !sc.keep[r] {
+                        let slack = full.rhs[r] - row_value(full, r, &sc.shifted, &sc.xs, &sc.zero_iota);
                         let near = match full.rows[r] {
                             RowKind::Safety { .. } => self.settings.prune_margin,
                             _ => ACTIVE_TOL * (1.0 + full.rhs[r].abs()),
                         };
-                        keep[r] = slack <= near;
+                        sc.keep[r] = slack <= near;
                     }
                 }
             }
             // Safety rows that had to be added back at the last step (or were kept for that
             // reason and stayed near): stage t + 1 there is stage t here.
-            if self.sticky.len() == (full.h + 1) * full.k {
-                for r in 0..full.rows.len() {
-                    if let (false, RowKind::Safety { t, k: l, .. }) = (keep[r], full.rows[r]) {
-                        let next = (t + 1).min(full.h);
-                        if self.sticky[next * full.k + l] || self.sticky[t * full.k + l] {
-                            keep[r] = true;
-                            revisit[r] = true;
+            if self.sticky.len() == (h + 1) * k {
+                for r in 0..m {
+                    if let (false, RowKind::Safety { t, k: l, .. }) = (sc.keep[r], full.rows[r]) {
+                        let next = (t + 1).min(h);
+                        if self.sticky[next * k + l] || self.sticky[t * k + l] {
+                            sc.keep[r] = true;
+                            sc.revisit[r] = true;
                         }
                     }
                 }
             }
         }
+        // The rows active at the last answer, one stage on, as a guess of the active set (tried
+        // in the first solve only); its rows are kept.
+        let mut guess = carry && self.settings.active_set_guess && self.last_active.len() == m;
+        if guess {
+            table.shift_active(&self.last_active, &mut sc.guess);
+            for (k, &a) in sc.keep.iter_mut().zip(&sc.guess) {
+                *k |= a;
+            }
+        }
         self.carried = [[false; 2]; 6];
         self.last_u.clear();
         self.sticky.clear();
+        self.last_active.clear();
         let mut iterations = 0;
         loop {
             let mut sub = std::mem::take(&mut self.sub);
-            full.subset_into(&keep, &mut sub);
-            let (status, it) = ipm::run(&mut self.ws, &sub, &self.settings);
-            let x = status.is_usable().then(|| Self::full_vector(&sub, &self.ws.u, &self.ws.x, &self.ws.iota, qp.n));
+            full.subset_into(&sc.keep, &mut sub);
+            let shot = std::mem::take(&mut guess) && {
+                self.guesses += 1;
+                let act: Vec<bool> = sub.origin.iter().map(|&r| sc.guess[r]).collect();
+                let hit = active::shot(&mut self.ws, &sub, act, &self.settings);
+                self.guess_hits += u64::from(hit);
+                hit
+            };
+            let (status, it) = if shot { (QpStatus::Solved, 1) } else { ipm::run(&mut self.ws, &sub, &self.settings) };
+            let usable = status.is_usable();
+            if usable {
+                expand(&sub, &self.ws, &mut sc.u, &mut sc.x, &mut sc.iota);
+            }
             self.sub = sub;
             iterations += it;
-            let Some(x) = x else { return Self::fail(qp, status, iterations) };
-            let (u, xs, iota) = unpack(full, &x);
+            if !usable {
+                self.scratch = sc;
+                return Self::fail(qp, status, iterations);
+            }
             let mut added = false;
             let mut families: Families = [[false; 2]; 6];
-            for r in 0..full.rows.len() {
-                if !keep[r] && row_value(full, r, &u, &xs, &iota) > full.rhs[r] + 1e-9 * (1.0 + full.rhs[r].abs()) {
-                    keep[r] = true;
+            for r in 0..m {
+                if !sc.keep[r]
+                    && row_value(full, r, &sc.u, &sc.x, &sc.iota) > full.rhs[r] + 1e-9 * (1.0 + full.rhs[r].abs())
+                {
+                    sc.keep[r] = true;
                     added = true;
-                    revisit[r] = true;
-                    if let Some((_, v, up)) = bound_of(&full.rows[r]) {
-                        families[v][usize::from(up)] = true;
+                    sc.revisit[r] = true;
+                    if let Some((v, up)) = table.family(r) {
+                        families[v][up] = true;
                     }
                 }
             }
             // A bound that binds at one step tends to bind at the neighbouring ones: add it back
             // at every step, instead of one re-solve per step.
-            keep_families(full, &families, &mut keep);
+            table.keep_families(&families, &mut sc.keep);
             for (c, f) in self.carried.iter_mut().flatten().zip(families.iter().flatten()) {
                 *c |= f;
             }
             if !added {
                 // Remember the bounds that bind at the answer for the next solve.
-                for r in 0..full.rows.len() {
-                    if let (true, Some((_, v, up))) = (keep[r], bound_of(&full.rows[r])) {
-                        let value = row_value(full, r, &u, &xs, &iota);
+                for r in 0..m {
+                    if let (true, Some((v, up))) = (sc.keep[r], table.family(r)) {
+                        let value = row_value(full, r, &sc.u, &sc.x, &sc.iota);
                         if full.rhs[r] - value <= ACTIVE_TOL * (1.0 + full.rhs[r].abs()) {
-                            self.carried[v][usize::from(up)] = true;
+                            self.carried[v][up] = true;
                         }
                     }
                 }
                 // Remember the safety rows that had to come back and that the answer stays near.
-                if self.settings.carry_active_bounds && self.settings.sticky_margin > 0.0 {
-                    self.sticky.resize((full.h + 1) * full.k, false);
-                    for r in 0..full.rows.len() {
-                        if let (true, RowKind::Safety { t, k: l, .. }) = (revisit[r], full.rows[r]) {
-                            let slack = full.rhs[r] - row_value(full, r, &u, &xs, &zero_iota);
-                            self.sticky[t * full.k + l] |= slack <= self.settings.sticky_margin;
+                if carry && self.settings.sticky_margin > 0.0 {
+                    self.sticky.resize((h + 1) * k, false);
+                    for r in 0..m {
+                        if let (true, RowKind::Safety { t, k: l, .. }) = (sc.revisit[r], full.rows[r]) {
+                            let slack = full.rhs[r] - row_value(full, r, &sc.u, &sc.x, &sc.zero_iota);
+                            self.sticky[t * k + l] |= slack <= self.settings.sticky_margin;
                         }
                     }
                 }
-                self.last_u = u;
+                if carry && self.settings.active_set_guess {
+                    self.last_active.resize(m, false);
+                    for (r, &o) in self.sub.origin.iter().enumerate() {
+                        self.last_active[o] = self.ws.lam[r] > self.ws.s[r];
+                    }
+                }
+                std::mem::swap(&mut self.last_u, &mut sc.u);
+                let x = Self::full_vector(&self.sub, &self.ws.u, &self.ws.x, &self.ws.iota, qp.n);
+                self.scratch = sc;
                 let objective = qp.objective(&x);
                 return QpSolution { status, x, objective, iterations };
             }
@@ -496,74 +569,18 @@ impl StructuredSolver {
 /// Slack (relative to 1 + |rhs|) below which a bound row counts as active at an answer.
 const ACTIVE_TOL: f64 = 1e-6;
 
-/// Keep every bound row of the flagged families, at every step.
-fn keep_families(p: &Parsed, families: &Families, keep: &mut [bool]) {
-    if !families.iter().flatten().any(|&f| f) {
-        return;
-    }
-    for (r, row) in p.rows.iter().enumerate() {
-        if let Some((_, v, up)) = bound_of(row) {
-            keep[r] |= families[v][usize::from(up)];
-        }
-    }
-}
-
-/// The variable (0, 1: inputs; 2..6: states) and direction (true: upper) of a bound row, one
-/// that touches a single input or state.
-fn bound_of(row: &RowKind) -> Option<(usize, usize, bool)> {
-    let single = |c: &[f64]| {
-        let mut nz = c.iter().enumerate().filter(|(_, v)| **v != 0.0);
-        match (nz.next(), nz.next()) {
-            (Some((i, v)), None) => Some((i, *v > 0.0)),
-            _ => None,
-        }
-    };
-    match row {
-        RowKind::U { t, c } => single(c).map(|(i, up)| (*t, i, up)),
-        RowKind::X { t, c } => single(c).map(|(i, up)| (*t, 2 + i, up)),
-        _ => None,
-    }
-}
-
-/// Leave out the bound rows of a box (a variable with an upper and a lower bound row) that the
-/// free response keeps at least `fraction` of the box's width away from, so that only bounds
-/// near the free response enter the first solve (the same check after the solve adds back any
-/// that the answer violates).
-fn prune_bounds(p: &Parsed, free_slack: &[f64], fraction: f64, keep: &mut [bool]) {
-    let mut pair = vec![[[usize::MAX; 2]; 6]; p.h + 1];
-    for (r, row) in p.rows.iter().enumerate() {
-        if let Some((t, v, up)) = bound_of(row) {
-            pair[t][v][usize::from(up)] = r;
-        }
-    }
-    for stage in &pair {
-        for &[lo, up] in stage {
-            if lo == usize::MAX || up == usize::MAX {
-                continue;
-            }
-            let (sl, su) = (free_slack[lo], free_slack[up]);
-            if sl <= 0.0 || su <= 0.0 {
-                continue;
-            }
-            let width = sl + su;
-            keep[lo] &= sl < fraction * width;
-            keep[up] &= su < fraction * width;
-        }
-    }
-}
-
-/// The stage vectors of a full solution vector.
-fn unpack(p: &Parsed, v: &[f64]) -> (Vec<[f64; 2]>, Vec<[f64; 4]>, Vec<f64>) {
-    let (h, k) = (p.h, p.k);
-    let mut u = vec![[0.0; 2]; h + 1];
-    let mut x = vec![[0.0; 4]; h + 1];
-    let mut iota = vec![0.0; (h + 1) * k];
+/// The answer of the subproblem `sub` (in `ws`) in the full problem's stage vectors: the slacks
+/// left out are zero.
+fn expand(sub: &Parsed, ws: &ipm::Workspace, u: &mut Vec<[f64; 2]>, x: &mut Vec<[f64; 4]>, iota: &mut Vec<f64>) {
+    let (h, k, kf) = (sub.h, sub.k, sub.k_full);
+    u.clone_from(&ws.u);
+    x.clone_from(&ws.x);
+    reset(iota, (h + 1) * kf, 0.0);
     for t in 1..=h {
-        u[t] = [v[2 * (t - 1)], v[2 * (t - 1) + 1]];
-        x[t] = std::array::from_fn(|i| v[2 * h + 4 * (t - 1) + i]);
         for l in 0..k {
-            iota[t * k + l] = v[6 * h + (t - 1) * k + l];
+            if let Some(q) = sub.qp_slack(t, l) {
+                iota[t * kf + q] = ws.iota[t * k + l];
+            }
         }
     }
-    (u, x, iota)
 }

@@ -4,6 +4,7 @@
 //! row and cost entry fits this structure and reads all numbers from the QP itself, so that the
 //! structured solver solves exactly the problem Clarabel solves.
 
+use super::rows::RowTable;
 use crate::qp::QpProblem;
 
 /// An inequality row `coefficients . z <= rhs`, touching one stage only.
@@ -56,6 +57,8 @@ pub(super) struct Parsed {
     pub k_full: usize,
     /// Per stage, the QP slack index of each kept slack (empty: the identity).
     pub slack_of: Vec<Vec<usize>>,
+    /// Per row, the index of the full problem's row it was taken from (empty: the identity).
+    pub origin: Vec<usize>,
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -108,6 +111,8 @@ pub(super) struct Plan {
     ineq_ptr: Vec<u32>,
     ineq_entries: Vec<(u32, u8)>,
     template: Parsed,
+    /// What the pruning and the carry need to know of each row.
+    pub(super) table: RowTable,
 }
 
 impl Plan {
@@ -126,7 +131,9 @@ impl Plan {
             ineq_ptr: vec![0],
             ineq_entries: Vec::new(),
             template: classify(qp)?,
+            table: RowTable::default(),
         };
+        plan.table = RowTable::new(&plan.template);
         record_dests(qp, &mut plan)?;
         zero_numbers(&mut plan.template);
         Ok(plan)
@@ -497,7 +504,7 @@ fn classify(qp: &QpProblem) -> Result<Parsed, &'static str> {
         rows.push(kind);
         rhs.push(qp.b[r]);
     }
-    Ok(Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full: k, slack_of: Vec::new() })
+    Ok(Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full: k, slack_of: Vec::new(), origin: Vec::new() })
 }
 
 impl Stage {
@@ -517,7 +524,7 @@ impl Stage {
 impl Parsed {
     /// self = o, reusing self's buffers.
     pub(super) fn copy_from(&mut self, o: &Parsed) {
-        let Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full, slack_of } = o;
+        let Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full, slack_of, origin } = o;
         (self.h, self.k, self.term_e, self.term_rhs, self.k_full) = (*h, *k, *term_e, *term_rhs, *k_full);
         self.stages.truncate(stages.len());
         for (d, s) in self.stages.iter_mut().zip(stages) {
@@ -528,6 +535,7 @@ impl Parsed {
         self.rows.clone_from(rows);
         self.rhs.clone_from(rhs);
         self.slack_of.clone_from(slack_of);
+        self.origin.clone_from(origin);
     }
 
     /// The QP slack index of slack `l` of stage `t`.
@@ -591,6 +599,7 @@ impl Parsed {
         }
         out.rows.clear();
         out.rhs.clear();
+        out.origin.clear();
         for (r, row) in self.rows.iter().enumerate() {
             let (t, mapped) = match *row {
                 RowKind::U { t, .. } | RowKind::X { t, .. } => (t, keep[r].then_some(*row)),
@@ -606,6 +615,7 @@ impl Parsed {
                 out.stages[t].rows.push(out.rows.len());
                 out.rows.push(m);
                 out.rhs.push(self.rhs[r]);
+                out.origin.push(r);
             }
         }
         (out.h, out.k, out.term_e, out.term_rhs, out.k_full) = (h, k_sub, self.term_e, self.term_rhs, k);
