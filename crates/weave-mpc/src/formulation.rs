@@ -239,7 +239,7 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     let model = LinearBicycle::new(p.x0[3].max(MIN_LINEARISATION_SPEED), p.lf, p.lr, p.config.dt);
 
     // Objective.
-    let mut pm = Vec::new();
+    let mut pm = Vec::with_capacity(4 * h + 2);
     let mut q = vec![0.0; n];
     for t in 0..h {
         for (k, e) in eu.iter().enumerate() {
@@ -257,7 +257,12 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     q[lay.x(h, 1)] -= 2.0 * ey * p.y_dest;
 
     // Equalities: dynamics, zeta, terminal lateral position.
-    let mut rows = Rows { a: Vec::new(), b: Vec::new() };
+    // Room for every row and entry up front (growing the vectors would copy them several times
+    // per QP): 4 P dynamics rows of at most 7 entries, P slack sums of 1 + 9 M, the terminal row,
+    // 4 P input and 6 P state bounds of one entry, and 9 M P safety rows of at most 5 entries,
+    // each with a sign row of one.
+    let (n_rows, n_entries) = (5 * h + 1 + 10 * h + 18 * m * h, 28 * h + h * (1 + 9 * m) + 1 + 10 * h + 54 * m * h);
+    let mut rows = Rows { a: Vec::with_capacity(n_entries), b: Vec::with_capacity(n_rows) };
     // The structural pattern of A and B is fixed (entries that are zero at v_0 = 0 stay), so
     // every QP of a horizon has the same sparsity and a solver can update its data in place.
     const A_PATTERN: [(usize, usize); 6] = [(0, 0), (0, 3), (1, 1), (1, 2), (2, 2), (3, 3)];
@@ -321,10 +326,11 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
                     Role::Side | Role::LeaderPlannedSpeed => 0.0,
                 };
             let nb_off = [nb.lf, 0.0, -nb.lr];
+            let ((rs, rc), (qs, qc)) = (r[2].sin_cos(), qpsi.sin_cos());
             for (l, &cl) in offsets.iter().enumerate() {
-                let (px, py) = (r[0] + cl * r[2].cos(), r[1] + cl * r[2].sin());
+                let (px, py) = (r[0] + cl * rc, r[1] + cl * rs);
                 for (wi, &cw) in nb_off.iter().enumerate() {
-                    let (cx, cy) = (qx + cw * qpsi.cos(), qy + cw * qpsi.sin());
+                    let (cx, cy) = (qx + cw * qc, qy + cw * qs);
                     let (dx, dy) = (px - cx, py - cy);
                     let norm = (dx * dx + dy * dy).sqrt();
                     // Leaders and followers on a lane the plan uses get the longitudinal direction:

@@ -47,6 +47,24 @@ impl QpProblem {
 
     /// Largest constraint violation of x (equalities in absolute value, inequalities above b).
     pub fn max_violation(&self, x: &[f64]) -> f64 {
+        let violation =
+            |i: usize, ax: f64| if i < self.m_eq { (ax - self.b[i]).abs() } else { (ax - self.b[i]).max(0.0) };
+        // Entries sorted by row (as `build` writes them): one pass, row by row.
+        if self.a.windows(2).all(|w| w[0].0 <= w[1].0) {
+            let (mut worst, mut row, mut ax) = (0.0f64, 0, 0.0);
+            for &(i, j, v) in &self.a {
+                while row < i {
+                    worst = worst.max(violation(row, ax));
+                    (row, ax) = (row + 1, 0.0);
+                }
+                ax += v * x[j];
+            }
+            while row < self.m() {
+                worst = worst.max(violation(row, ax));
+                (row, ax) = (row + 1, 0.0);
+            }
+            return worst;
+        }
         let mut ax = vec![0.0; self.m()];
         for &(i, j, v) in &self.a {
             ax[i] += v * x[j];

@@ -166,3 +166,18 @@ fn planned_speed_leader_row_keeps_the_time_gap_on_the_planned_speed() {
     assert!(planned < 0.0, "no braking behind a braking leader: {planned}");
     assert!(planned > reference, "planned-speed row {planned:.2} not gentler than reference-speed row {reference:.2}");
 }
+
+#[test]
+fn max_violation_does_not_depend_on_the_entry_order() {
+    // `build` writes A row by row (the one-pass path); the same QP with its entries reversed
+    // takes the general path and must report the same violation, equalities in absolute value.
+    let p = lone([0.0, 1.875, 0.0, 20.0], 5.625);
+    let (qp, _) = build(&p);
+    let x: Vec<f64> = (0..qp.n).map(|j| ((j * 37 % 11) as f64 - 5.0) * 0.7).collect();
+    let mut reversed = qp.clone();
+    reversed.a.reverse();
+    let (a, b) = (qp.max_violation(&x), reversed.max_violation(&x));
+    assert!(a > 1.0, "this point violates the dynamics: {a}");
+    assert!((a - b).abs() <= 1e-12 * a, "{a} vs {b}");
+    assert_eq!(qp.max_violation(&vec![0.0; qp.n]), reversed.max_violation(&vec![0.0; qp.n]));
+}
