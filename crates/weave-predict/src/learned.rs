@@ -2,7 +2,8 @@
 //!
 //! Every call observes the world (the tracks keep the last T_in steps of every vehicle), builds
 //! the samples of all scenes with HVs exactly as a dataset does, runs one batched forward pass
-//! (on the [`crate::inference`] path, the same weights as the burn model)
+//! (on the [`crate::inference`] path, the same weights as the burn model; the batch cut in two
+//! halves on the rayon pool's two threads, which gives the same bytes)
 //! and turns the relative predictions into absolute positions. The heading of a predicted step
 //! is the direction of its displacement where that is at least 0.5 m, else the current heading.
 //! A request the model was not trained for (a horizon or step length other than T_out and the
@@ -95,7 +96,7 @@ impl TrajectoryPredictor for LearnedPredictor {
         }
         let records: Vec<Vec<f32>> = with_hvs.iter().map(|&i| scene_sample(view, &self.tracks, &scenes[i])).collect();
         let samples: Vec<Sample<'_>> = records.iter().map(|r| Sample(r)).collect();
-        let rel = self.model.predict_relative(&samples);
+        let rel = self.model.predict_relative_split(&samples);
         for (bi, &i) in with_hvs.iter().enumerate() {
             for (k, &slot) in scenes[i].hvs.iter().enumerate() {
                 let v = &view.vehicles[slot];

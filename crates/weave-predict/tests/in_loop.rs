@@ -140,6 +140,15 @@ fn the_shipped_model_is_accurate_on_a_small_held_out_set() {
         worst_excess = worst_excess.max((a - b).abs() - (1e-5 + 1e-6 * a.abs()));
     }
     eprintln!("held-out: inference path vs burn {worst:.2e} m over {} samples", samples.len());
+    // The batch cut in halves on two threads (the loop's path) gives the same bytes.
+    let fast_model = weave_predict::inference::InferenceModel::new(&model).unwrap();
+    let split = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| fast_model.predict_relative_split(&samples));
+    assert_eq!(split.len(), fast.len());
+    assert!(split.iter().zip(&fast).all(|(a, b)| a.to_bits() == b.to_bits()), "the halves differ from the whole batch");
     assert!(worst_excess <= 0.0, "inference path vs burn: {worst} m, beyond the bound by {worst_excess} m");
     let cv = cv_errors(&ds).overall();
     eprintln!(

@@ -110,6 +110,9 @@ impl FastCbam {
     }
 }
 
+/// Smallest batch [`InferenceModel::predict_relative_split`] cuts in two.
+const MIN_SPLIT: usize = 8;
+
 /// A trajectory model's forward pass on plain matrices (see the module docs).
 pub struct InferenceModel {
     graph: GraphBranch,
@@ -152,6 +155,20 @@ impl InferenceModel {
             head_conv: conv(&m.head_conv, "head_conv")?,
             head: Dense::from_matrix(permuted, head.bias().cloned()),
         })
+    }
+
+    /// [`InferenceModel::predict_relative`] with the batch cut in two halves run side by side on
+    /// the rayon pool (when it has more than one thread and the batch at least `MIN_SPLIT`
+    /// samples). Every sample is computed on its own rows, so the halves give the same bytes as
+    /// the whole batch (tested).
+    pub fn predict_relative_split(&self, samples: &[Sample<'_>]) -> Vec<f32> {
+        if samples.len() < MIN_SPLIT || rayon::current_num_threads() < 2 {
+            return self.predict_relative(samples);
+        }
+        let (a, b) = samples.split_at(samples.len() / 2);
+        let (mut ra, rb) = rayon::join(|| self.predict_relative(a), || self.predict_relative(b));
+        ra.extend(rb);
+        ra
     }
 
     /// Predicted positions relative to each node's last observed one, [B K T_out 2] (m): the
