@@ -36,6 +36,9 @@ const OMEGA_REL: f64 = 1e2;
 /// Rounds of the method of multipliers before a try gives up.
 const MAX_ROUNDS: usize = 8;
 
+/// Relative size of a negative multiplier or a violation at which a try stops its rounds.
+const HOPELESS: f64 = 1e-6;
+
 /// Guesses tried per solve (the first and its corrections).
 const MAX_TRIES: usize = 3;
 
@@ -120,7 +123,7 @@ fn try_once(ws: &mut Workspace, p: &Parsed, active: &[bool], set: &StructuredSet
         // Multiplier update and the KKT residuals: primal feasibility, the reduced gradient
         // of the Lagrangian, complementarity.
         let re = (0..4).map(|i| p.term_e[i] * ws.x[h][i]).sum::<f64>() - p.term_rhs;
-        let (mut primal, mut gap) = (re.abs(), 0.0f64);
+        let (mut primal, mut gap, mut violated) = (re.abs(), 0.0f64, 0.0f64);
         lam_min = 0.0;
         for r in 0..m {
             let slack = p.rhs[r] - ws.cz[r];
@@ -130,9 +133,10 @@ fn try_once(ws: &mut Workspace, p: &Parsed, active: &[bool], set: &StructuredSet
                 lam_min = lam_min.min(ws.lam[r]);
                 gap += (ws.lam[r] * slack).abs();
             } else {
-                primal = primal.max(-slack);
+                violated = violated.max(-slack);
             }
         }
+        primal = primal.max(violated);
         gradient_into(p, &ws.u, &ws.x, &ws.iota, &mut ws.e);
         ws.csr.mul_t(&ws.lam, &mut ws.gf);
         set_sum(&mut ws.g, &ws.e, &ws.gf);
@@ -144,6 +148,11 @@ fn try_once(ws: &mut Workspace, p: &Parsed, active: &[bool], set: &StructuredSet
         score = (primal / d_scale).max(dual / gscale).max(gap / (1.0 + fval.abs()));
         settled = ws.step.du[1][0].abs().max(ws.step.du[1][1].abs()) <= set.input_tol;
         if score <= set.eps || (settled && score <= set.eps_settled) {
+            break;
+        }
+        // A multiplier clearly negative or a row clearly violated will not come right with
+        // more rounds: the guess is wrong, go on to the correction.
+        if lam_min < -HOPELESS * gscale || violated > HOPELESS * d_scale {
             break;
         }
     }

@@ -59,6 +59,9 @@ pub(super) struct Parsed {
     pub slack_of: Vec<Vec<usize>>,
     /// Per row, the index of the full problem's row it was taken from (empty: the identity).
     pub origin: Vec<usize>,
+    /// Buffers of [`Parsed::subset_into`] writing into this problem (no data).
+    scratch_state: Vec<u8>,
+    scratch_index: Vec<usize>,
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -167,8 +170,12 @@ impl Plan {
         } else {
             zero_stage_numbers(p);
         }
+        // Most linear costs (those of the slacks) are zero, and adding a zero to the zeroed
+        // buffer changes no bit: only nonzero values and the checks are applied.
         for (v, d) in qp.p.iter().map(|e| e.2).zip(&self.p_dest).chain(qp.q.iter().copied().zip(&self.q_dest)) {
-            apply(p, *d, v)?;
+            if v != 0.0 || !d.adds() {
+                apply(p, *d, v)?;
+            }
         }
         for &(e, d) in &self.eq_a {
             apply(p, d, qp.a[e as usize].2)?;
@@ -240,6 +247,14 @@ fn zero_numbers(p: &mut Parsed) {
         }
     }
     p.rhs.iter_mut().for_each(|v| *v = 0.0);
+}
+
+impl Dest {
+    /// Whether the destination adds the value to (or subtracts it from) a zeroed number, so
+    /// that a zero value leaves it as it is.
+    fn adds(&self) -> bool {
+        !matches!(self, Dest::StageC(..) | Dest::TermRhs | Dest::Must(_))
+    }
 }
 
 fn apply(p: &mut Parsed, d: Dest, v: f64) -> Result<(), &'static str> {
@@ -504,7 +519,19 @@ fn classify(qp: &QpProblem) -> Result<Parsed, &'static str> {
         rows.push(kind);
         rhs.push(qp.b[r]);
     }
-    Ok(Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full: k, slack_of: Vec::new(), origin: Vec::new() })
+    Ok(Parsed {
+        h,
+        k,
+        stages,
+        rows,
+        rhs,
+        term_e,
+        term_rhs,
+        k_full: k,
+        slack_of: Vec::new(),
+        origin: Vec::new(),
+        ..Parsed::default()
+    })
 }
 
 impl Stage {
@@ -524,7 +551,7 @@ impl Stage {
 impl Parsed {
     /// self = o, reusing self's buffers.
     pub(super) fn copy_from(&mut self, o: &Parsed) {
-        let Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full, slack_of, origin } = o;
+        let Parsed { h, k, stages, rows, rhs, term_e, term_rhs, k_full, slack_of, origin, .. } = o;
         (self.h, self.k, self.term_e, self.term_rhs, self.k_full) = (*h, *k, *term_e, *term_rhs, *k_full);
         self.stages.truncate(stages.len());
         for (d, s) in self.stages.iter_mut().zip(stages) {
@@ -557,7 +584,9 @@ impl Parsed {
         debug_assert!(self.slack_of.is_empty(), "subset of a full problem");
         let (h, k) = (self.h, self.k);
         // Per stage and slack: 0 no safety row, 1 a left-out one, 2 a kept one.
-        let mut state = vec![0u8; (h + 1) * k];
+        let mut state = std::mem::take(&mut out.scratch_state);
+        state.clear();
+        state.resize((h + 1) * k, 0);
         for (r, row) in self.rows.iter().enumerate() {
             if let RowKind::Safety { t, k: l, .. } = *row {
                 let s = &mut state[t * k + l];
@@ -575,7 +604,9 @@ impl Parsed {
             }
         }
         let k_sub = out.slack_of.iter().map(Vec::len).max().unwrap_or(0).max(1);
-        let mut new_index = vec![usize::MAX; (h + 1) * k];
+        let mut new_index = std::mem::take(&mut out.scratch_index);
+        new_index.clear();
+        new_index.resize((h + 1) * k, usize::MAX);
         out.stages.truncate(h + 1);
         out.stages.resize_with(h + 1, Stage::default);
         for t in 0..=h {
@@ -619,5 +650,6 @@ impl Parsed {
             }
         }
         (out.h, out.k, out.term_e, out.term_rhs, out.k_full) = (h, k_sub, self.term_e, self.term_rhs, k);
+        (out.scratch_state, out.scratch_index) = (state, new_index);
     }
 }
