@@ -87,7 +87,7 @@ impl RowTable {
     #[inline]
     pub(super) fn family(&self, r: usize) -> Option<(usize, usize)> {
         let f = self.family[r];
-        (f != NONE).then(|| ((f / 2) as usize, (f % 2) as usize))
+        (f != NONE).then_some(((f / 2) as usize, (f % 2) as usize))
     }
 
     /// Keep every bound row of the flagged families, at every step.
