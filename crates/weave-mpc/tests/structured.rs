@@ -267,10 +267,16 @@ fn carrying_the_last_answer_keeps_the_optimum_and_saves_re_solves() {
         plain.resolves
     );
     // Fresh objects fed the same sequences give the same bytes (the carry is part of the state).
-    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    assert_same_bytes(17, &runs);
+}
+
+/// Fresh default solver objects, one per sequence, fed the random sequences of 12 steps drawn
+/// from `seed`, answer with the bytes of `runs`.
+fn assert_same_bytes(seed: u64, runs: &[Vec<u64>]) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for (seq, bits) in runs.iter().enumerate() {
         let mut p = random_problem(&mut rng);
-        let mut again = with_carry();
+        let mut again = StructuredSolver::default();
         let mut b2 = Vec::new();
         for _ in 0..12 {
             let (qp, _) = build(&p);
@@ -365,18 +371,7 @@ fn guessing_the_active_set_keeps_the_optimum_and_answers_most_steps() {
     // of docs/structured-solver.md: 96-98 % answered); a fifth is the floor here.
     assert!(5 * guess.guess_hits >= guess.guesses && guess.guesses >= 100, "{} of {}", guess.guess_hits, guess.guesses);
     assert!(worst <= worst_plain.max(1e-4), "first input {worst} from clarabel's, {worst_plain} without the guess");
-    let mut rng = ChaCha8Rng::seed_from_u64(29);
-    for (seq, bits) in runs.iter().enumerate() {
-        let mut p = random_problem(&mut rng);
-        let mut again = StructuredSolver::default();
-        let mut b2 = Vec::new();
-        for _ in 0..12 {
-            let (qp, _) = build(&p);
-            b2.extend(again.solve(&qp).x.iter().map(|v| v.to_bits()));
-            p = next_step(&p, &mut rng);
-        }
-        assert_eq!(&b2, bits, "sequence {seq} is not deterministic");
-    }
+    assert_same_bytes(29, &runs);
 }
 
 #[test]
