@@ -24,7 +24,11 @@ fn main() -> anyhow::Result<()> {
     for (stream, p) in &problems {
         let (qp, lay) = build(p);
         let r = reference.solve(&qp);
-        let a = with.entry(*stream).or_default();
+        let a = with.entry(*stream).or_insert_with(|| {
+            let mut s = StructuredSolver::default();
+            s.settings.active_set_guess = true;
+            s
+        });
         let hits = a.guess_hits;
         let sa = a.solve(&qp);
         let hit = a.guess_hits > hits;

@@ -267,16 +267,16 @@ fn carrying_the_last_answer_keeps_the_optimum_and_saves_re_solves() {
         plain.resolves
     );
     // Fresh objects fed the same sequences give the same bytes (the carry is part of the state).
-    assert_same_bytes(17, &runs);
+    assert_same_bytes(17, &runs, StructuredSolver::default);
 }
 
-/// Fresh default solver objects, one per sequence, fed the random sequences of 12 steps drawn
-/// from `seed`, answer with the bytes of `runs`.
-fn assert_same_bytes(seed: u64, runs: &[Vec<u64>]) {
+/// Fresh solver objects from `solver`, one per sequence, fed the random sequences of 12 steps
+/// drawn from `seed`, answer with the bytes of `runs`.
+fn assert_same_bytes(seed: u64, runs: &[Vec<u64>], solver: impl Fn() -> StructuredSolver) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for (seq, bits) in runs.iter().enumerate() {
         let mut p = random_problem(&mut rng);
-        let mut again = StructuredSolver::default();
+        let mut again = solver();
         let mut b2 = Vec::new();
         for _ in 0..12 {
             let (qp, _) = build(&p);
@@ -330,16 +330,21 @@ fn guessing_the_active_set_keeps_the_optimum_and_answers_most_steps() {
     // tolerance, first inputs as close to Clarabel's at 1e-10 as without the guess, many steps
     // answered by the guess alone, and the same bytes from a second object fed the same steps.
     let mut rng = ChaCha8Rng::seed_from_u64(29);
-    let mut guess = StructuredSolver::default();
-    assert!(guess.settings.active_set_guess && guess.settings.carry_active_bounds, "on by default");
+    let guessing = || {
+        let mut s = StructuredSolver::default();
+        s.settings.active_set_guess = true;
+        s
+    };
+    let mut guess = guessing();
+    assert!(guess.settings.carry_active_bounds, "the guess needs the carry");
     let mut plain = StructuredSolver::default();
-    plain.settings.active_set_guess = false;
+    assert!(!plain.settings.active_set_guess, "off by default");
     let mut tight = ClarabelSolver::with_tolerance(1e-10);
     let (mut compared, mut worst, mut worst_plain) = (0, 0.0f64, 0.0f64);
     let mut runs: Vec<Vec<u64>> = Vec::new();
     for seq in 0..12 {
         let mut p = random_problem(&mut rng);
-        let mut again = StructuredSolver::default();
+        let mut again = guessing();
         let mut bits = Vec::new();
         for step in 0..12 {
             let (qp, lay) = build(&p);
@@ -371,7 +376,7 @@ fn guessing_the_active_set_keeps_the_optimum_and_answers_most_steps() {
     // of docs/structured-solver.md: 96-98 % answered); a fifth is the floor here.
     assert!(5 * guess.guess_hits >= guess.guesses && guess.guesses >= 100, "{} of {}", guess.guess_hits, guess.guesses);
     assert!(worst <= worst_plain.max(1e-4), "first input {worst} from clarabel's, {worst_plain} without the guess");
-    assert_same_bytes(29, &runs);
+    assert_same_bytes(29, &runs, guessing);
 }
 
 #[test]

@@ -15,8 +15,9 @@
 //! free response keeps far inside their box. Left-out rows violated by the answer are added back
 //! and the problem solved again, so the optimum is the full problem's. With the carry, an object
 //! keeps from its last answer the bounds that bound, the rows the shifted last inputs come near,
-//! and the safety rows that had to be added back (`sticky_margin`). With the carry, the object
-//! also first tries the rows active at its last answer, one stage on, as the active set
+//! and the safety rows that had to be added back (`sticky_margin`). With the carry and
+//! `active_set_guess`, the object also first tries the rows active at its last answer, one
+//! stage on, as the active set
 //! (`active.rs`): that answer is kept only when it passes the KKT check of the whole problem, else
 //! the iteration runs.
 //!
@@ -93,10 +94,14 @@ pub struct StructuredSettings {
     /// had to come back saves those re-solves.
     pub sticky_margin: f64,
     /// With the carry on: before the interior-point iteration, try the rows that were active
-    /// at the last answer, shifted by one step, as the active set (true): solve that
+    /// at the last answer, shifted by one step, as the active set (false): solve that
     /// equality-constrained problem directly and keep the answer only when it satisfies the
     /// KKT conditions of the whole problem (docs/structured-solver.md). A wrong guess costs
-    /// about one iteration and changes nothing; a right one replaces the iteration.
+    /// about one iteration and changes nothing; a right one replaces the iteration. Off by
+    /// default for now: its answers are the optimum (more exactly than the iteration's), but
+    /// they move a run's trajectories, and on the moved ones the MPC safety check
+    /// (`ten_minute_peak_runs_have_no_collisions`) meets a side collision of the lower level
+    /// at 20 %, seed 2 (docs/performance.md).
     pub active_set_guess: bool,
 }
 
@@ -111,7 +116,7 @@ impl Default for StructuredSettings {
             bound_prune_fraction: 0.3,
             carry_active_bounds: true,
             sticky_margin: 2.0,
-            active_set_guess: true,
+            active_set_guess: false,
         }
     }
 }
