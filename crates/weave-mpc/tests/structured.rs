@@ -3,6 +3,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use weave_mpc::formulation::{build, constant_speed_reference, LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
+use weave_mpc::solvers::structured::StructuredSettings;
 use weave_mpc::{ClarabelSolver, QpSolver, QpStatus, StructuredSolver};
 
 /// A random problem of the MPC structure; with `planned_speed_leaders`, the leaders of about half
@@ -60,6 +61,13 @@ fn random_problem_with(rng: &mut ChaCha8Rng, planned_speed_leaders: bool) -> Lan
         weights,
         config: c,
     }
+}
+
+/// A solver with one change to the default settings.
+fn solver_with(change: impl FnOnce(&mut StructuredSettings)) -> StructuredSolver {
+    let mut s = StructuredSolver::default();
+    change(&mut s.settings);
+    s
 }
 
 fn random_problem(rng: &mut ChaCha8Rng) -> LaneProblem {
@@ -166,11 +174,7 @@ fn a_reused_solver_answers_like_a_fresh_one() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     // Without the carry (what the last answer says about the next pruning) a reused object
     // must answer byte for byte like a fresh one; the carry is tested below.
-    let no_carry = || {
-        let mut s = StructuredSolver::default();
-        s.settings.carry_active_bounds = false;
-        s
-    };
+    let no_carry = || solver_with(|s| s.carry_active_bounds = false);
     let mut reused = no_carry();
     for i in 0..20 {
         let (qp, _) = build(&random_problem(&mut rng));
@@ -210,11 +214,7 @@ fn carrying_the_last_answer_keeps_the_optimum_and_saves_re_solves() {
     // Sequences of consecutive steps of one CAV, solved by one object with the carry (as in
     // the loop) and by one without: the same optima, deterministic, and fewer re-solves.
     let mut rng = ChaCha8Rng::seed_from_u64(17);
-    let with_carry = || {
-        let mut s = StructuredSolver::default();
-        s.settings.carry_active_bounds = true;
-        s
-    };
+    let with_carry = || solver_with(|s| s.carry_active_bounds = true);
     let (mut carry, mut plain) = (with_carry(), StructuredSolver::default());
     plain.settings.carry_active_bounds = false;
     let mut compared = 0;
@@ -330,11 +330,7 @@ fn guessing_the_active_set_keeps_the_optimum_and_answers_most_steps() {
     // tolerance, first inputs as close to Clarabel's at 1e-10 as without the guess, many steps
     // answered by the guess alone, and the same bytes from a second object fed the same steps.
     let mut rng = ChaCha8Rng::seed_from_u64(29);
-    let guessing = || {
-        let mut s = StructuredSolver::default();
-        s.settings.active_set_guess = true;
-        s
-    };
+    let guessing = || solver_with(|s| s.active_set_guess = true);
     let mut guess = guessing();
     assert!(guess.settings.carry_active_bounds, "the guess needs the carry");
     let mut plain = StructuredSolver::default();
@@ -381,7 +377,6 @@ fn guessing_the_active_set_keeps_the_optimum_and_answers_most_steps() {
 
 #[test]
 fn bad_settings_name_the_field() {
-    use weave_mpc::solvers::structured::StructuredSettings;
     assert!(StructuredSettings::default().validate().is_ok());
     let bad = StructuredSettings { eps: 0.0, ..Default::default() };
     assert!(bad.validate().unwrap_err().field == "eps");

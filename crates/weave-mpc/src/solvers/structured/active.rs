@@ -28,7 +28,7 @@
 
 use super::ipm::{flatten, set_sum, Workspace};
 use super::parse::{Parsed, RowKind};
-use super::{forward_into, gradient_into, objective, reduced_norm, StructuredSettings};
+use super::{forward_into, gradient_into, objective, reduced_norm, reset, StructuredSettings};
 
 /// Weight of a guessed-active row relative to the largest curvature of the cost.
 const OMEGA_REL: f64 = 1e2;
@@ -41,11 +41,6 @@ const HOPELESS: f64 = 1e-6;
 
 /// Guesses tried per solve (the first and its corrections).
 const MAX_TRIES: usize = 3;
-
-fn reset<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
-    v.clear();
-    v.resize(n, value);
-}
 
 /// Complete a guess (one flag per row of `p`): a slack whose safety row is not guessed active is
 /// held at zero, so its sign rows join the guess.

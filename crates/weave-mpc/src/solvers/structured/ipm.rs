@@ -8,7 +8,7 @@ use super::newton::{Factor, Step};
 use super::parse::Parsed;
 use super::parse::RowKind;
 use super::{
-    forward_into, gradient_into, hess_into, objective, reduced_norm, Grad, StructuredSettings, EPS_ALMOST,
+    forward_into, gradient_into, hess_into, objective, reduced_norm, reset, Grad, StructuredSettings, EPS_ALMOST,
     REFINE_SPREAD,
 };
 use crate::qp::QpStatus;
@@ -131,11 +131,6 @@ pub(super) fn set_sum(g: &mut Grad, base: &Grad, v: &[f64]) {
     g.x.extend(base.x.iter().zip(v[nu..nu + nx].chunks_exact(4)).map(|(b, c)| std::array::from_fn(|i| b[i] + c[i])));
     g.i.clear();
     g.i.extend(base.i.iter().zip(&v[nu + nx..]).map(|(b, c)| b + c));
-}
-
-fn reset<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
-    v.clear();
-    v.resize(n, value);
 }
 
 /// Solve `p`; on a usable status the answer is in `ws.u`, `ws.x`, `ws.iota`. Returns the status

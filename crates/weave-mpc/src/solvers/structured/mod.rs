@@ -415,6 +415,7 @@ struct Scratch {
     iota: Vec<f64>,
 }
 
+/// v = n copies of value, reusing v's buffer.
 fn reset<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
     v.clear();
     v.resize(n, value);

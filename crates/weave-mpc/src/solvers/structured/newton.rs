@@ -11,6 +11,7 @@
 //! by superposing the response to a unit terminal multiplier.
 
 use super::parse::{Parsed, RowKind};
+use super::reset;
 
 pub(super) type M2 = [[f64; 2]; 2];
 pub(super) type M4 = [[f64; 4]; 4];
@@ -88,11 +89,6 @@ pub(super) struct Step {
     mg: Vec<f64>,
     gxe: Vec<[f64; 4]>,
     kk: Vec<[f64; 2]>,
-}
-
-fn reset<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
-    v.clear();
-    v.resize(n, value);
 }
 
 impl Step {
