@@ -60,10 +60,10 @@ pub struct BenchMpcArgs {
     /// be kept in the next solve of the stream [m] (its default 2; 0 turns this off).
     #[arg(long, default_value_t = 2.0)]
     pub structured_sticky_margin: f64,
-    /// Try the last answer's active set, shifted by a step, before the interior-point
-    /// iteration (`active_set_guess`, off by default; docs/structured-solver.md).
+    /// Do not try the last answer's active set, shifted by a step, before the interior-point
+    /// iteration (`active_set_guess`, on by default; docs/structured-solver.md).
     #[arg(long)]
-    pub structured_guess: bool,
+    pub structured_no_guess: bool,
 }
 
 fn q(v: &mut [f64], p: f64) -> f64 {
@@ -98,7 +98,7 @@ pub fn bench_mpc(a: BenchMpcArgs) -> Result<()> {
     st_settings.bound_prune_fraction = a.structured_bound_fraction;
     st_settings.carry_active_bounds = !a.structured_no_carry;
     st_settings.sticky_margin = a.structured_sticky_margin;
-    st_settings.active_set_guess = a.structured_guess;
+    st_settings.active_set_guess = !a.structured_no_guess;
     st_settings.validate().map_err(anyhow::Error::msg)?;
     let mut streams: std::collections::BTreeMap<u64, StructuredSolver> = std::collections::BTreeMap::new();
     let mut iters: Vec<f64> = Vec::new();

@@ -16,7 +16,9 @@
 //!
 //! Constraints: the linear dynamics from x_0; zeta_t = sum of the step's slacks; the terminal
 //! lateral position p_y,P at the centre of the kept or target lane; bounds on inputs, speed,
-//! heading and lateral position; and per step, neighbour j and circle pair (l, w) the safety row
+//! heading and lateral position (of the centre of gravity, or, with a body half-length h > 0, of
+//! both ends of the body's axis: y_min <= p_y +- h psi <= y_max, the exact convex form of
+//! p_y + h |psi| <= y_max at small heading); and per step, neighbour j and circle pair (l, w) the safety row
 //! linearised around the reference trajectory,
 //!
 //! n' (p_l(x_t) - q_jw,t) + iota >= d,   n = (p^_l,t - q_jw,t) / |p^_l,t - q_jw,t|, iota >= 0,
@@ -147,9 +149,15 @@ pub struct LaneProblem {
     pub lr: f64,
     /// Terminal lateral position (centre of the kept or target lane) [m].
     pub y_terminal: f64,
-    /// Bounds of the lateral position of the centre of gravity over the horizon [m].
+    /// Bounds of the lateral position over the horizon [m]: of the centre of gravity when
+    /// `body_half_length` is 0, else of the body's front and rear ends on its axis.
     pub y_min: f64,
     pub y_max: f64,
+    /// Half-length h of the body whose ends the lateral bounds hold [m]: the rows
+    /// p_y + h psi and p_y - h psi within [y_min, y_max] (small heading: h |psi| is how far an end
+    /// of the axis sits beside the centre of gravity). 0: one row per side on p_y alone, the
+    /// paper's bound on the position.
+    pub body_half_length: f64,
     /// Speed limit [m/s].
     pub v_max: f64,
     /// Input bounds [a_x, delta_f].
@@ -259,9 +267,10 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     // Equalities: dynamics, zeta, terminal lateral position.
     // Room for every row and entry up front (growing the vectors would copy them several times
     // per QP): 4 P dynamics rows of at most 7 entries, P slack sums of 1 + 9 M, the terminal row,
-    // 4 P input and 6 P state bounds of one entry, and 9 M P safety rows of at most 5 entries,
-    // each with a sign row of one.
-    let (n_rows, n_entries) = (5 * h + 1 + 10 * h + 18 * m * h, 28 * h + h * (1 + 9 * m) + 1 + 10 * h + 54 * m * h);
+    // 4 P input and 6 P state bounds of one entry (8 P, two of them with two entries, when the
+    // body's ends are bounded), and 9 M P safety rows of at most 5 entries, each with a sign row
+    // of one.
+    let (n_rows, n_entries) = (5 * h + 1 + 12 * h + 18 * m * h, 28 * h + h * (1 + 9 * m) + 1 + 16 * h + 54 * m * h);
     let mut rows = Rows { a: Vec::with_capacity(n_entries), b: Vec::with_capacity(n_rows) };
     // The structural pattern of A and B is fixed (entries that are zero at v_0 = 0 stay), so
     // every QP of a horizon has the same sparsity and a solver can update its data in place.
@@ -306,8 +315,16 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     for t in 1..=h {
         rows.push(&[(lay.x(t, 3), 1.0)], p.v_max);
         rows.push(&[(lay.x(t, 3), -1.0)], 0.0);
-        rows.push(&[(lay.x(t, 1), 1.0)], p.y_max);
-        rows.push(&[(lay.x(t, 1), -1.0)], -p.y_min);
+        if p.body_half_length > 0.0 {
+            let hl = p.body_half_length;
+            for s in [hl, -hl] {
+                rows.push(&[(lay.x(t, 1), 1.0), (lay.x(t, 2), s)], p.y_max);
+                rows.push(&[(lay.x(t, 1), -1.0), (lay.x(t, 2), -s)], -p.y_min);
+            }
+        } else {
+            rows.push(&[(lay.x(t, 1), 1.0)], p.y_max);
+            rows.push(&[(lay.x(t, 1), -1.0)], -p.y_min);
+        }
         rows.push(&[(lay.x(t, 2), 1.0)], p.config.max_heading);
         rows.push(&[(lay.x(t, 2), -1.0)], p.config.max_heading);
     }

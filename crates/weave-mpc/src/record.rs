@@ -5,12 +5,13 @@
 //!
 //! | bytes | content |
 //! |---|---|
-//! | 8 | magic `WEAVEQP3` (`WEAVEQP2` files, without streams, and `WEAVEQP1` files, written before the target speed existed, are still read) |
+//! | 8 | magic `WEAVEQP4` (still read: `WEAVEQP3` files, written before the body half-length existed, `WEAVEQP2` files, without streams, and `WEAVEQP1` files, written before the target speed existed) |
 //! | 4 + k | u32 length k, then k bytes of UTF-8 header text (generating command, seed) |
 //! | repeated | u32 length L, then L bytes: u64 stream (absent before `WEAVEQP3`; [`stream_key`]) and one problem record |
 //!
 //! A problem record: f64 x0[4], lf, lr, y_terminal, y_min, y_max, v_max, u_min[2], u_max[2],
-//! px_hat, y_dest, v_free, v_target (absent in `WEAVEQP1`: there it equals v_free); weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
+//! px_hat, y_dest, v_free, v_target (absent in `WEAVEQP1`: there it equals v_free),
+//! body_half_length (absent before `WEAVEQP4`: there it is 0); weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
 //! dt, chi, circle_radius, margin, time_gap_leader, time_gap_follower, max_heading, lane_width; P reference states f64[4]; u32
 //! neighbour count, then per neighbour u8 role (0 leader, 1 follower, 2 side, 3 leader on the planned speed), f64 speed, lf, lr,
 //! and P f64[3] trajectory points.
@@ -19,7 +20,9 @@ use std::io::{self, Read, Write};
 
 use crate::formulation::{LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
 
-const MAGIC: &[u8; 8] = b"WEAVEQP3";
+const MAGIC: &[u8; 8] = b"WEAVEQP4";
+/// The third format, without the body half-length.
+const MAGIC_V3: &[u8; 8] = b"WEAVEQP3";
 /// The second format, without streams.
 const MAGIC_V2: &[u8; 8] = b"WEAVEQP2";
 /// The first format, without the target speed.
@@ -64,7 +67,7 @@ fn encode(p: &LaneProblem) -> Vec<u8> {
     for v in [p.lf, p.lr, p.y_terminal, p.y_min, p.y_max, p.v_max, p.u_min[0], p.u_min[1], p.u_max[0], p.u_max[1]] {
         e.f(v);
     }
-    for v in [p.px_hat, p.y_dest, p.v_free, p.v_target] {
+    for v in [p.px_hat, p.y_dest, p.v_free, p.v_target, p.body_half_length] {
         e.f(v);
     }
     let w = p.weights;
@@ -120,6 +123,7 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
     let u_max = [d.f()?, d.f()?];
     let (px_hat, y_dest, v_free) = (d.f()?, d.f()?, d.f()?);
     let v_target = if version >= 2 { d.f()? } else { v_free };
+    let body_half_length = if version >= 4 { d.f()? } else { 0.0 };
     let weights = MpcWeights { effort: d.f()?, exit_x: d.f()?, exit_y: d.f()?, vel: d.f()?, acc: d.f()? };
     let horizon = d.u()? as usize;
     if !(1..=MAX_HORIZON).contains(&horizon) {
@@ -170,6 +174,7 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
         y_terminal,
         y_min,
         y_max,
+        body_half_length,
         v_max,
         u_min,
         u_max,
@@ -196,7 +201,10 @@ fn check_finite(p: &LaneProblem) -> io::Result<()> {
         ("y_terminal, y_min, y_max", p.y_terminal.is_finite() && p.y_min.is_finite() && p.y_max.is_finite()),
         ("v_max", p.v_max.is_finite()),
         ("u_min, u_max", p.u_min.iter().chain(&p.u_max).all(|v| v.is_finite())),
-        ("px_hat, y_dest, v_free, v_target", [p.px_hat, p.y_dest, p.v_free, p.v_target].iter().all(|v| v.is_finite())),
+        (
+            "px_hat, y_dest, v_free, v_target, body_half_length",
+            [p.px_hat, p.y_dest, p.v_free, p.v_target, p.body_half_length].iter().all(|v| v.is_finite()),
+        ),
         ("weights", [w.effort, w.exit_x, w.exit_y, w.vel, w.acc].iter().all(|v| v.is_finite())),
         (
             "config",
@@ -268,7 +276,8 @@ pub fn read_streams(r: &mut impl Read) -> io::Result<(String, Vec<(u64, LaneProb
     r.read_to_end(&mut all)?;
     let mut d = Dec(&all);
     let version = match d.take(8)? {
-        m if m == MAGIC => 3,
+        m if m == MAGIC => 4,
+        m if m == MAGIC_V3 => 3,
         m if m == MAGIC_V2 => 2,
         m if m == MAGIC_V1 => 1,
         _ => return Err(io::Error::new(io::ErrorKind::InvalidData, "not a weave QP set (bad magic)")),
@@ -282,8 +291,8 @@ pub fn read_streams(r: &mut impl Read) -> io::Result<(String, Vec<(u64, LaneProb
         let l = d.u().map_err(at)? as usize;
         let mut record = Dec(d.take(l).map_err(at)?);
         let stream =
-            if version == 3 { u64::from_le_bytes(record.take(8).map_err(at)?.try_into().expect("8 bytes")) } else { 0 };
-        problems.push((stream, decode(record.0, version.min(2)).map_err(at)?));
+            if version >= 3 { u64::from_le_bytes(record.take(8).map_err(at)?.try_into().expect("8 bytes")) } else { 0 };
+        problems.push((stream, decode(record.0, version).map_err(at)?));
     }
     Ok((header, problems))
 }

@@ -11,6 +11,7 @@ fn lone(x0: [f64; 4], y_terminal: f64) -> LaneProblem {
         y_terminal,
         y_min: 0.0,
         y_max: 7.5,
+        body_half_length: 0.0,
         v_max: 27.78,
         u_min: [-9.0, -0.5],
         u_max: [3.0, 0.5],
@@ -180,4 +181,32 @@ fn max_violation_does_not_depend_on_the_entry_order() {
     assert!(a > 1.0, "this point violates the dynamics: {a}");
     assert!((a - b).abs() <= 1e-12 * a, "{a} vs {b}");
     assert_eq!(qp.max_violation(&vec![0.0; qp.n]), reversed.max_violation(&vec![0.0; qp.n]));
+}
+
+#[test]
+fn bounding_the_body_ends_keeps_a_turned_car_inside_its_lane() {
+    // A car near the upper border of lane 0, turned 0.15 rad toward it, steers back to the lane
+    // centre. The centre-of-gravity bound lets its front end cross the border on the way; with
+    // the body half-length set, neither end of the axis (p_y +- h psi) passes it at any step.
+    let (h, border) = (2.5, 3.75 - 1.0);
+    let ends_out = |p: &LaneProblem| {
+        let (qp, lay) = build(p);
+        let s = ClarabelSolver::default().solve(&qp);
+        assert_eq!(s.status, QpStatus::Solved);
+        assert!(qp.max_violation(&s.x) <= 1e-6);
+        assert!((s.x[lay.x(16, 1)] - 1.875).abs() < 1e-6);
+        (1..=16).map(|t| s.x[lay.x(t, 1)] + h * s.x[lay.x(t, 2)].abs() - border).fold(f64::MIN, f64::max)
+    };
+    let mut p = lone([0.0, 2.3, 0.15, 20.0], 1.875);
+    p.y_max = border;
+    let centre_only = ends_out(&p);
+    assert!(centre_only > 0.05, "the centre bound alone should let the front out: {centre_only}");
+    p.body_half_length = h;
+    let body = ends_out(&p);
+    assert!(body <= 1e-6, "an end of the body left the lane by {body} m");
+    // Two rows per side and step instead of one.
+    let (with, _) = build(&p);
+    p.body_half_length = 0.0;
+    let (without, _) = build(&p);
+    assert_eq!(with.m() - without.m(), 2 * 16);
 }

@@ -42,13 +42,16 @@ fn random_problem_with(rng: &mut ChaCha8Rng, planned_speed_leaders: bool) -> Lan
         let traj = (1..=c.horizon).map(|t| [x0[0] + dx + vn * c.dt * t as f64, ny, 0.0]).collect();
         neighbours.push(Neighbour { traj, speed: vn, role, lf: 1.4, lr: 1.4 });
     }
+    // The `weave` variant's problems also bound the ends of the body, not only its centre.
+    let body = if planned_speed_leaders { 2.5 } else { 0.0 };
     LaneProblem {
         x0,
         lf: 1.4,
         lr: 1.4,
         y_terminal: (target + 0.5) * 3.75,
-        y_min: (lo * 3.75 + 1.0).min(y0),
-        y_max: ((hi + 1.0) * 3.75 - 1.0).max(y0),
+        y_min: (lo * 3.75 + 1.0).min(y0 - body * x0[2].abs()),
+        y_max: ((hi + 1.0) * 3.75 - 1.0).max(y0 + body * x0[2].abs()),
+        body_half_length: body,
         v_max: 27.78f64.max(v0),
         u_min: [-9.0, -0.5],
         u_max: [3.0, 0.5],
@@ -330,11 +333,11 @@ fn guessing_the_active_set_keeps_the_optimum_and_answers_most_steps() {
     // tolerance, first inputs as close to Clarabel's at 1e-10 as without the guess, many steps
     // answered by the guess alone, and the same bytes from a second object fed the same steps.
     let mut rng = ChaCha8Rng::seed_from_u64(29);
-    let guessing = || solver_with(|s| s.active_set_guess = true);
+    let guessing = StructuredSolver::default;
     let mut guess = guessing();
+    assert!(guess.settings.active_set_guess, "on by default");
     assert!(guess.settings.carry_active_bounds, "the guess needs the carry");
-    let mut plain = StructuredSolver::default();
-    assert!(!plain.settings.active_set_guess, "off by default");
+    let mut plain = solver_with(|s| s.active_set_guess = false);
     let mut tight = ClarabelSolver::with_tolerance(1e-10);
     let (mut compared, mut worst, mut worst_plain) = (0, 0.0f64, 0.0f64);
     let mut runs: Vec<Vec<u64>> = Vec::new();

@@ -143,8 +143,14 @@ pub(crate) fn lane_options<'p>(
     if settings.variant == MpcVariant::Weave {
         w.exit_y *= 1.0 + settings.exits.exit_y_gain * exit.urgency;
     }
-    let half = 0.5 * me.dims.width;
-    let y0 = me.state.y;
+    // The paper's variant bounds the centre of gravity half the width inside the borders; the
+    // `weave` variant bounds both ends of the body's axis, with a clearance, so that neither a
+    // turned body nor two neighbours of adjacent lanes at their bounds can touch across the line.
+    let (inset, body) = match settings.variant {
+        MpcVariant::Paper => (0.5 * me.dims.width, 0.0),
+        MpcVariant::Weave => (0.5 * me.dims.width + settings.body_clearance_m, 0.5 * me.dims.length),
+    };
+    let (y0, psi0) = (me.state.y, me.state.heading);
     let problem = |target: u8, changing: bool| {
         let (lo, hi) = (o.min(target), o.max(target));
         let (y_lo, _) = road.lane_borders(lo);
@@ -174,8 +180,9 @@ pub(crate) fn lane_options<'p>(
             y_terminal,
             // The body stays within the lane borders; a vehicle already beyond them may not
             // move farther out (widening by a margin would let it ratchet out step by step).
-            y_min: (y_lo + half).min(y0),
-            y_max: (y_hi - half).max(y0),
+            y_min: (y_lo + inset).min(y0 - body * psi0.abs()),
+            y_max: (y_hi - inset).max(y0 + body * psi0.abs()),
+            body_half_length: body,
             v_max: road.speed_limit.max(me.state.speed),
             u_min: [-view.fleet.max_brake, -view.fleet.max_steer_rad],
             u_max: [view.fleet.max_accel, view.fleet.max_steer_rad],

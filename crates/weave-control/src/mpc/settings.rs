@@ -135,6 +135,12 @@ pub struct MpcSettings {
     pub variant: MpcVariant,
     /// Exit behaviour of the `weave` variant.
     pub exits: ExitConfig,
+    /// `weave` variant: the lateral bounds keep both ends of the body's axis (half the length
+    /// from the centre of gravity, at small heading) half the width plus this clearance inside
+    /// the lane borders [m] (0.2). The `paper` variant bounds the centre of gravity at half the
+    /// width: two neighbours of adjacent lanes may then both reach the lane line, and a turned
+    /// body crosses it (docs/mpc.md, side collisions).
+    pub body_clearance_m: f64,
 }
 
 impl Default for MpcSettings {
@@ -148,6 +154,7 @@ impl Default for MpcSettings {
             structured: StructuredSettings::default(),
             variant: MpcVariant::Weave,
             exits: ExitConfig::default(),
+            body_clearance_m: 0.2,
         }
     }
 }
@@ -170,6 +177,11 @@ impl MpcSettings {
         }
         check(self.sensing_range_m.is_finite() && self.sensing_range_m > 0.0, "sensing_range_m", "must be positive")?;
         check(self.politeness.is_finite() && self.politeness >= 0.0, "politeness", "must be non-negative")?;
+        check(
+            self.body_clearance_m.is_finite() && (0.0..=1.0).contains(&self.body_clearance_m),
+            "body_clearance_m",
+            "must be in [0, 1]",
+        )?;
         self.structured.validate().map_err(|e| e.within("structured"))?;
         self.exits.validate()
     }

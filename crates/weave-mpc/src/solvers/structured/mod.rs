@@ -94,14 +94,10 @@ pub struct StructuredSettings {
     /// had to come back saves those re-solves.
     pub sticky_margin: f64,
     /// With the carry on: before the interior-point iteration, try the rows that were active
-    /// at the last answer, shifted by one step, as the active set (false): solve that
+    /// at the last answer, shifted by one step, as the active set (true): solve that
     /// equality-constrained problem directly and keep the answer only when it satisfies the
     /// KKT conditions of the whole problem (docs/structured-solver.md). A wrong guess costs
-    /// about one iteration and changes nothing; a right one replaces the iteration. Off by
-    /// default for now: its answers are the optimum (more exactly than the iteration's), but
-    /// they move a run's trajectories, and on the moved ones the MPC safety check
-    /// (`ten_minute_peak_runs_have_no_collisions`) meets a side collision of the lower level
-    /// at 20 %, seed 2 (docs/performance.md).
+    /// about one iteration and changes nothing; a right one replaces the iteration.
     pub active_set_guess: bool,
 }
 
@@ -116,7 +112,7 @@ impl Default for StructuredSettings {
             bound_prune_fraction: 0.3,
             carry_active_bounds: true,
             sticky_margin: 2.0,
-            active_set_guess: false,
+            active_set_guess: true,
         }
     }
 }
