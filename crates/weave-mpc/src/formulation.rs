@@ -16,9 +16,9 @@
 //!
 //! Constraints: the linear dynamics from x_0; zeta_t = sum of the step's slacks; the terminal
 //! lateral position p_y,P at the centre of the kept or target lane; bounds on inputs, speed,
-//! heading and lateral position (of the centre of gravity, or, with a body half-length h > 0, of
-//! both ends of the body's axis: y_min <= p_y +- h psi <= y_max, the exact convex form of
-//! p_y + h |psi| <= y_max at small heading); and per step, neighbour j and circle pair (l, w) the safety row
+//! heading and lateral position (of the centre of gravity, or of two points of the body's axis
+//! at f ahead of it and r behind: y_min <= p_y + f psi, p_y - r psi <= y_max at small heading);
+//! and per step, neighbour j and circle pair (l, w) the safety row
 //! linearised around the reference trajectory,
 //!
 //! n' (p_l(x_t) - q_jw,t) + iota >= d,   n = (p^_l,t - q_jw,t) / |p^_l,t - q_jw,t|, iota >= 0,
@@ -150,14 +150,13 @@ pub struct LaneProblem {
     /// Terminal lateral position (centre of the kept or target lane) [m].
     pub y_terminal: f64,
     /// Bounds of the lateral position over the horizon [m]: of the centre of gravity when
-    /// `body_half_length` is 0, else of the body's front and rear ends on its axis.
+    /// `body_ends` is [0, 0], else of two points of the body's axis.
     pub y_min: f64,
     pub y_max: f64,
-    /// Half-length h of the body whose ends the lateral bounds hold [m]: the rows
-    /// p_y + h psi and p_y - h psi within [y_min, y_max] (small heading: h |psi| is how far an end
-    /// of the axis sits beside the centre of gravity). 0: one row per side on p_y alone, the
-    /// paper's bound on the position.
-    pub body_half_length: f64,
+    /// Distances [f, r] ahead of and behind the centre of gravity of the two points of the
+    /// body's axis whose lateral positions p_y + f psi and p_y - r psi (small heading) the
+    /// lateral bounds hold [m]. [0, 0]: one row per side on p_y alone, the paper's bound.
+    pub body_ends: [f64; 2],
     /// Speed limit [m/s].
     pub v_max: f64,
     /// Input bounds [a_x, delta_f].
@@ -315,9 +314,8 @@ pub fn build(p: &LaneProblem) -> (QpProblem, Layout) {
     for t in 1..=h {
         rows.push(&[(lay.x(t, 3), 1.0)], p.v_max);
         rows.push(&[(lay.x(t, 3), -1.0)], 0.0);
-        if p.body_half_length > 0.0 {
-            let hl = p.body_half_length;
-            for s in [hl, -hl] {
+        if p.body_ends != [0.0; 2] {
+            for s in [p.body_ends[0], -p.body_ends[1]] {
                 rows.push(&[(lay.x(t, 1), 1.0), (lay.x(t, 2), s)], p.y_max);
                 rows.push(&[(lay.x(t, 1), -1.0), (lay.x(t, 2), -s)], -p.y_min);
             }

@@ -5,13 +5,13 @@
 //!
 //! | bytes | content |
 //! |---|---|
-//! | 8 | magic `WEAVEQP4` (still read: `WEAVEQP3` files, written before the body half-length existed, `WEAVEQP2` files, without streams, and `WEAVEQP1` files, written before the target speed existed) |
+//! | 8 | magic `WEAVEQP4` (still read: `WEAVEQP3` files, written before the body ends existed, `WEAVEQP2` files, without streams, and `WEAVEQP1` files, written before the target speed existed) |
 //! | 4 + k | u32 length k, then k bytes of UTF-8 header text (generating command, seed) |
 //! | repeated | u32 length L, then L bytes: u64 stream (absent before `WEAVEQP3`; [`stream_key`]) and one problem record |
 //!
 //! A problem record: f64 x0[4], lf, lr, y_terminal, y_min, y_max, v_max, u_min[2], u_max[2],
 //! px_hat, y_dest, v_free, v_target (absent in `WEAVEQP1`: there it equals v_free),
-//! body_half_length (absent before `WEAVEQP4`: there it is 0); weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
+//! body_ends[2] (absent before `WEAVEQP4`: there they are 0); weights effort, exit_x, exit_y, vel, acc; config u32 horizon P, f64
 //! dt, chi, circle_radius, margin, time_gap_leader, time_gap_follower, max_heading, lane_width; P reference states f64[4]; u32
 //! neighbour count, then per neighbour u8 role (0 leader, 1 follower, 2 side, 3 leader on the planned speed), f64 speed, lf, lr,
 //! and P f64[3] trajectory points.
@@ -21,7 +21,7 @@ use std::io::{self, Read, Write};
 use crate::formulation::{LaneProblem, MpcConfig, MpcWeights, Neighbour, Role};
 
 const MAGIC: &[u8; 8] = b"WEAVEQP4";
-/// The third format, without the body half-length.
+/// The third format, without the body ends.
 const MAGIC_V3: &[u8; 8] = b"WEAVEQP3";
 /// The second format, without streams.
 const MAGIC_V2: &[u8; 8] = b"WEAVEQP2";
@@ -67,7 +67,7 @@ fn encode(p: &LaneProblem) -> Vec<u8> {
     for v in [p.lf, p.lr, p.y_terminal, p.y_min, p.y_max, p.v_max, p.u_min[0], p.u_min[1], p.u_max[0], p.u_max[1]] {
         e.f(v);
     }
-    for v in [p.px_hat, p.y_dest, p.v_free, p.v_target, p.body_half_length] {
+    for v in [p.px_hat, p.y_dest, p.v_free, p.v_target, p.body_ends[0], p.body_ends[1]] {
         e.f(v);
     }
     let w = p.weights;
@@ -123,7 +123,7 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
     let u_max = [d.f()?, d.f()?];
     let (px_hat, y_dest, v_free) = (d.f()?, d.f()?, d.f()?);
     let v_target = if version >= 2 { d.f()? } else { v_free };
-    let body_half_length = if version >= 4 { d.f()? } else { 0.0 };
+    let body_ends = if version >= 4 { [d.f()?, d.f()?] } else { [0.0; 2] };
     let weights = MpcWeights { effort: d.f()?, exit_x: d.f()?, exit_y: d.f()?, vel: d.f()?, acc: d.f()? };
     let horizon = d.u()? as usize;
     if !(1..=MAX_HORIZON).contains(&horizon) {
@@ -174,7 +174,7 @@ fn decode(bytes: &[u8], version: u8) -> io::Result<LaneProblem> {
         y_terminal,
         y_min,
         y_max,
-        body_half_length,
+        body_ends,
         v_max,
         u_min,
         u_max,
@@ -202,8 +202,8 @@ fn check_finite(p: &LaneProblem) -> io::Result<()> {
         ("v_max", p.v_max.is_finite()),
         ("u_min, u_max", p.u_min.iter().chain(&p.u_max).all(|v| v.is_finite())),
         (
-            "px_hat, y_dest, v_free, v_target, body_half_length",
-            [p.px_hat, p.y_dest, p.v_free, p.v_target, p.body_half_length].iter().all(|v| v.is_finite()),
+            "px_hat, y_dest, v_free, v_target, body_ends",
+            [p.px_hat, p.y_dest, p.v_free, p.v_target, p.body_ends[0], p.body_ends[1]].iter().all(|v| v.is_finite()),
         ),
         ("weights", [w.effort, w.exit_x, w.exit_y, w.vel, w.acc].iter().all(|v| v.is_finite())),
         (

@@ -13,7 +13,7 @@ fn problem(y_terminal: f64, y_max: f64) -> LaneProblem {
         y_terminal,
         y_min: 0.0,
         y_max,
-        body_half_length: 0.0,
+        body_ends: [0.0; 2],
         v_max: 27.78,
         u_min: [-9.0, -0.5],
         u_max: [3.0, 0.5],

@@ -11,7 +11,7 @@ fn lone(x0: [f64; 4], y_terminal: f64) -> LaneProblem {
         y_terminal,
         y_min: 0.0,
         y_max: 7.5,
-        body_half_length: 0.0,
+        body_ends: [0.0; 2],
         v_max: 27.78,
         u_min: [-9.0, -0.5],
         u_max: [3.0, 0.5],
@@ -187,26 +187,48 @@ fn max_violation_does_not_depend_on_the_entry_order() {
 fn bounding_the_body_ends_keeps_a_turned_car_inside_its_lane() {
     // A car near the upper border of lane 0, turned 0.15 rad toward it, steers back to the lane
     // centre. The centre-of-gravity bound lets its front end cross the border on the way; with
-    // the body half-length set, neither end of the axis (p_y +- h psi) passes it at any step.
-    let (h, border) = (2.5, 3.75 - 1.0);
-    let ends_out = |p: &LaneProblem| {
+    // the front end (2.5 m ahead) and the rear axle (1.4 m behind) bounded, neither passes it.
+    let ([f, r], border) = ([2.5, 1.4], 3.75 - 1.0);
+    let out = |p: &LaneProblem| {
         let (qp, lay) = build(p);
         let s = ClarabelSolver::default().solve(&qp);
         assert_eq!(s.status, QpStatus::Solved);
         assert!(qp.max_violation(&s.x) <= 1e-6);
         assert!((s.x[lay.x(16, 1)] - 1.875).abs() < 1e-6);
-        (1..=16).map(|t| s.x[lay.x(t, 1)] + h * s.x[lay.x(t, 2)].abs() - border).fold(f64::MIN, f64::max)
+        let end = |t: usize| {
+            let (y, psi) = (s.x[lay.x(t, 1)], s.x[lay.x(t, 2)]);
+            (y + f * psi).max(y - r * psi) - border
+        };
+        (1..=16).map(end).fold(f64::MIN, f64::max)
     };
     let mut p = lone([0.0, 2.3, 0.15, 20.0], 1.875);
     p.y_max = border;
-    let centre_only = ends_out(&p);
+    let centre_only = out(&p);
     assert!(centre_only > 0.05, "the centre bound alone should let the front out: {centre_only}");
-    p.body_half_length = h;
-    let body = ends_out(&p);
-    assert!(body <= 1e-6, "an end of the body left the lane by {body} m");
+    p.body_ends = [f, r];
+    let ends = out(&p);
+    assert!(ends <= 1e-6, "a bounded point left the lane by {ends} m");
     // Two rows per side and step instead of one.
     let (with, _) = build(&p);
-    p.body_half_length = 0.0;
+    p.body_ends = [0.0; 2];
     let (without, _) = build(&p);
     assert_eq!(with.m() - without.m(), 2 * 16);
+}
+
+#[test]
+fn a_slow_car_at_its_bound_can_steer_back_with_the_rear_axle_bounded() {
+    // At 3 m/s, exactly at the upper bound and straight: steering back in swings the rear end
+    // (2.5 m behind) outward faster than the car moves in, so bounding it makes the return to
+    // the lane centre infeasible; the rear axle (1.4 m) does not swing out, and the QP is solved.
+    let border = 3.75 - 1.0;
+    let mut p = lone([0.0, border, 0.0, 3.0], 1.875);
+    p.y_max = border;
+    p.body_ends = [2.5, 2.5];
+    let (qp, _) = build(&p);
+    assert_eq!(ClarabelSolver::default().solve(&qp).status, QpStatus::PrimalInfeasible);
+    p.body_ends = [2.5, 1.4];
+    let (qp, _) = build(&p);
+    let s = ClarabelSolver::default().solve(&qp);
+    assert_eq!(s.status, QpStatus::Solved);
+    assert!(qp.max_violation(&s.x) <= 1e-6);
 }

@@ -42,16 +42,18 @@ fn random_problem_with(rng: &mut ChaCha8Rng, planned_speed_leaders: bool) -> Lan
         let traj = (1..=c.horizon).map(|t| [x0[0] + dx + vn * c.dt * t as f64, ny, 0.0]).collect();
         neighbours.push(Neighbour { traj, speed: vn, role, lf: 1.4, lr: 1.4 });
     }
-    // The `weave` variant's problems also bound the ends of the body, not only its centre.
-    let body = if planned_speed_leaders { 2.5 } else { 0.0 };
+    // The `weave` variant's problems also bound the front end and the rear axle, not only the
+    // centre of gravity.
+    let ends: [f64; 2] = if planned_speed_leaders { [2.5, 1.4] } else { [0.0; 2] };
+    let (a, b) = (y0 + ends[0] * x0[2], y0 - ends[1] * x0[2]);
     LaneProblem {
         x0,
         lf: 1.4,
         lr: 1.4,
         y_terminal: (target + 0.5) * 3.75,
-        y_min: (lo * 3.75 + 1.0).min(y0 - body * x0[2].abs()),
-        y_max: ((hi + 1.0) * 3.75 - 1.0).max(y0 + body * x0[2].abs()),
-        body_half_length: body,
+        y_min: (lo * 3.75 + 1.0).min(a.min(b)),
+        y_max: ((hi + 1.0) * 3.75 - 1.0).max(a.max(b)),
+        body_ends: ends,
         v_max: 27.78f64.max(v0),
         u_min: [-9.0, -0.5],
         u_max: [3.0, 0.5],

@@ -144,13 +144,23 @@ pub(crate) fn lane_options<'p>(
         w.exit_y *= 1.0 + settings.exits.exit_y_gain * exit.urgency;
     }
     // The paper's variant bounds the centre of gravity half the width inside the borders; the
-    // `weave` variant bounds both ends of the body's axis, with a clearance, so that neither a
-    // turned body nor two neighbours of adjacent lanes at their bounds can touch across the line.
-    let (inset, body) = match settings.variant {
-        MpcVariant::Paper => (0.5 * me.dims.width, 0.0),
-        MpcVariant::Weave => (0.5 * me.dims.width + settings.body_clearance_m, 0.5 * me.dims.length),
+    // `weave` variant bounds the front end and the rear axle, with a clearance, so that neither
+    // a body turned toward the line nor two neighbours of adjacent lanes at their bounds touch
+    // across it. The rear point is the axle, not the rear end: a kinematic bicycle that steers
+    // back in swings its rear overhang out, and at low speed a car at its bound could then
+    // never turn back to the lane centre (its QP infeasible).
+    let (inset, ends) = match settings.variant {
+        MpcVariant::Paper => (0.5 * me.dims.width, [0.0; 2]),
+        MpcVariant::Weave => {
+            (0.5 * me.dims.width + settings.body_clearance_m, [0.5 * me.dims.length, me.dims.bicycle.lr])
+        }
     };
     let (y0, psi0) = (me.state.y, me.state.heading);
+    // Where the bounded points are now, outermost first on each side.
+    let (now_lo, now_hi) = {
+        let (a, b) = (y0 + ends[0] * psi0, y0 - ends[1] * psi0);
+        (a.min(b), a.max(b))
+    };
     let problem = |target: u8, changing: bool| {
         let (lo, hi) = (o.min(target), o.max(target));
         let (y_lo, _) = road.lane_borders(lo);
@@ -180,9 +190,9 @@ pub(crate) fn lane_options<'p>(
             y_terminal,
             // The body stays within the lane borders; a vehicle already beyond them may not
             // move farther out (widening by a margin would let it ratchet out step by step).
-            y_min: (y_lo + inset).min(y0 - body * psi0.abs()),
-            y_max: (y_hi - inset).max(y0 + body * psi0.abs()),
-            body_half_length: body,
+            y_min: (y_lo + inset).min(now_lo),
+            y_max: (y_hi - inset).max(now_hi),
+            body_ends: ends,
             v_max: road.speed_limit.max(me.state.speed),
             u_min: [-view.fleet.max_brake, -view.fleet.max_steer_rad],
             u_max: [view.fleet.max_accel, view.fleet.max_steer_rad],

@@ -135,11 +135,11 @@ pub struct MpcSettings {
     pub variant: MpcVariant,
     /// Exit behaviour of the `weave` variant.
     pub exits: ExitConfig,
-    /// `weave` variant: the lateral bounds keep both ends of the body's axis (half the length
-    /// from the centre of gravity, at small heading) half the width plus this clearance inside
-    /// the lane borders [m] (0.2). The `paper` variant bounds the centre of gravity at half the
-    /// width: two neighbours of adjacent lanes may then both reach the lane line, and a turned
-    /// body crosses it (docs/mpc.md, side collisions).
+    /// `weave` variant: the lateral bounds keep the front end and the rear axle of the body's
+    /// axis (at small heading) half the width plus this clearance inside the lane borders [m]
+    /// (0.2). The `paper` variant bounds the centre of gravity at half the width: two
+    /// neighbours of adjacent lanes may then both reach the lane line, and a turned body crosses
+    /// it (docs/mpc.md, side collisions).
     pub body_clearance_m: f64,
 }
 
