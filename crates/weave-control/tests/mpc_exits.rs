@@ -312,3 +312,35 @@ fn a_cav_does_not_change_into_a_gap_it_cannot_stop_in() {
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
     assert!(closest > 1.0, "the CAV came within {closest:.2} m of its target-lane leader in mid-change");
 }
+
+/// A human driver on the auxiliary lane, bound for the mainline, beside a platoon of CAVs on
+/// lane 1 (a car every 21 m at 22 m/s). The CAVs yield to its signal; opening only their own
+/// follower time gap (0.3 s) leaves a gap the driver's MOBIL rejects (the CAV, judged by its IDM
+/// parameters, would brake harder than b_safe behind it), so it must open to the driver's
+/// acceptance. Returns the driver's lane when it leaves the weaving zone.
+fn human_merging_into_a_cav_platoon(open_to_human_acceptance: bool) -> Option<u8> {
+    let mut s = empty(40.0);
+    s.vehicles = (0..8).map(|k| veh(1, -60.0 + 21.0 * k as f64, 22.0, "cav", "mainline")).collect();
+    s.vehicles.push(veh(0, 15.0, 22.0, "hv", "mainline"));
+    let driver = 8;
+    let mut settings = MpcSettings::default();
+    settings.exits.open_to_human_acceptance = open_to_human_acceptance;
+    let mut mpc = MpcController::new(settings, Box::new(ConstantVelocity));
+    let mut lane_at_end = None;
+    let sim = run(s, 3, &mut mpc, |sim, _| {
+        if let Some(v) = sim.vehicles().iter().find(|v| v.id == driver) {
+            if v.left_weaving_zone && lane_at_end.is_none() {
+                lane_at_end = Some(v.lane);
+            }
+        }
+    });
+    assert!(mpc.statistics().yielding_steps > 0, "nobody yielded");
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+    lane_at_end
+}
+
+#[test]
+fn a_human_driver_merges_into_a_cav_platoon_that_opens_to_its_acceptance() {
+    assert_eq!(human_merging_into_a_cav_platoon(true), Some(1), "the driver missed its exit");
+    assert_eq!(human_merging_into_a_cav_platoon(false), Some(0), "the own time gap alone let it in");
+}

@@ -56,6 +56,7 @@
 
 use std::collections::BTreeMap;
 
+use weave_sim::driver::follow_accel;
 use weave_sim::{Vehicle, VehicleKind, WorldView};
 
 use super::controller::{stopping_decel, STOPPING_GUARD_DECEL};
@@ -149,6 +150,27 @@ struct Candidate {
 /// Circle clearance d_0 = 2 r + margin of the QP [m].
 fn clearance(s: &MpcSettings) -> f64 {
     2.0 * s.config.circle_radius + s.config.margin
+}
+
+/// The smallest bumper gap ahead of `f` that a human driver's lane-change model accepts for a
+/// change in front of it at speed `v_r`: the IDM acceleration of `f` (its own parameters, as the
+/// driver's MOBIL judges it) behind the driver no harder than -`b_safe` [m]. IDM's braking
+/// falls as the gap grows, so the gap is found by bisection to 1 cm.
+pub(crate) fn human_accepted_gap(f: &Vehicle, v_r: f64, b_safe: f64) -> f64 {
+    let ok = |g: f64| follow_accel(&f.driver.idm, f.state.speed, Some((g, v_r))) >= -b_safe;
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while !ok(hi) && hi < 500.0 {
+        (lo, hi) = (hi, 2.0 * hi);
+    }
+    while hi - lo > 0.01 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
 }
 
 /// Time-gap factor (1 - s u) of a CAV with urgency `u`.
@@ -398,7 +420,14 @@ pub(crate) fn plan_exits(
         let k_tau = time_gap_factor(cfg, u_req);
         // Room behind the requester: the clearance from F's front circle to its rear circle.
         let s_fr = (requester.state.x - requester.dims.bicycle.lr) - (f.state.x + f.dims.bicycle.lf) - d0;
-        let need_fr = k_tau * s.config.time_gap_follower * f.state.speed;
+        let mut need_fr = k_tau * s.config.time_gap_follower * f.state.speed;
+        if requester.kind == VehicleKind::Hv && cfg.open_to_human_acceptance {
+            // The same room as a bumper gap: s_fr = g + (L_R / 2 - l_r,R) + (L_F / 2 - l_f,F) - d0.
+            let to_clearance =
+                0.5 * requester.dims.length - requester.dims.bicycle.lr + 0.5 * f.dims.length - f.dims.bicycle.lf - d0;
+            let g = human_accepted_gap(f, requester.state.speed, view.drivers.safe_decel);
+            need_fr = need_fr.max(g + to_clearance);
+        }
         let mut v = f64::INFINITY;
         if s_fr < need_fr + OPEN_BUFFER_M {
             v = requester.state.speed + (cfg.open_gain * (s_fr - need_fr)).clamp(-cfg.open_dv_mps, 0.0);

@@ -78,6 +78,13 @@ pub struct ExitConfig {
     pub open_dv_mps: f64,
     /// CAVs also open gaps for human drivers who signal a change into their lane (true).
     pub yield_to_hvs: bool,
+    /// A CAV opening a gap for a human driver opens it to what the driver's lane-change model
+    /// accepts: a bumper gap at which the CAV, judged by its IDM parameters, would brake no
+    /// harder than the population's b_safe behind the driver (false). Without it the CAV opens
+    /// only its own follower time gap, which human drivers often reject. Off by default: on the
+    /// 60 % tuning seeds it cut human misses by two thirds but cost 6 % of the exit flow
+    /// (docs/mpc.md, fifth round).
+    pub open_to_human_acceptance: bool,
 }
 
 impl Default for ExitConfig {
@@ -93,6 +100,7 @@ impl Default for ExitConfig {
             open_gain: 0.5,
             open_dv_mps: 2.0,
             yield_to_hvs: true,
+            open_to_human_acceptance: false,
         }
     }
 }
