@@ -206,13 +206,13 @@ fn mutated_qp_sets_end_in_ok_or_an_error_and_solve_without_panic() {
     let mut bytes = Vec::new();
     weave_mpc::record::write_set(&mut bytes, "fuzz", &problems).unwrap();
     // Offsets of each record's horizon field: magic (8), header length (4) + "fuzz", then per
-    // record its length (4), its stream (8) and 23 f64 before the horizon.
+    // record its length (4), its stream (8) and 25 f64 before the horizon.
     let mut targets = Vec::new();
     let mut at = 8 + 4 + 4;
     for p in &problems {
         let len = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
-        targets.push(at + 4 + 8 + 23 * 8);
-        targets.push(at + 4 + 8 + 23 * 8 + 4 + 8 * (8 + 4 * p.config.horizon));
+        targets.push(at + 4 + 8 + 25 * 8);
+        targets.push(at + 4 + 8 + 25 * 8 + 4 + 8 * (8 + 4 * p.config.horizon));
         targets.push(at);
         at += 4 + len;
     }
