@@ -27,6 +27,19 @@ fn run(
     sim
 }
 
+/// Run `spec` and return the simulation and the lane on which vehicle `id` left the weaving zone.
+fn lane_leaving_the_zone(spec: ScenarioSpec, seed: u64, mpc: &mut MpcController, id: u32) -> (Simulation, Option<u8>) {
+    let mut lane_at_end = None;
+    let sim = run(spec, seed, mpc, |sim, _| {
+        if let Some(v) = sim.vehicles().iter().find(|v| v.id == id) {
+            if v.left_weaving_zone && lane_at_end.is_none() {
+                lane_at_end = Some(v.lane);
+            }
+        }
+    });
+    (sim, lane_at_end)
+}
+
 /// Run `spec`, in which vehicle 0 (on lane 1, bound for the off-ramp) and vehicle 1 (on the
 /// auxiliary lane, bound for the mainline) must swap lanes: both must leave the weaving zone on
 /// their destination lanes, without a miss or a collision.
@@ -125,14 +138,7 @@ fn a_cav_asked_to_yield_opens_the_gap_and_the_requester_takes_it() {
     s.vehicles.push(veh(0, 15.0, 22.0, "cav", "mainline"));
     let requester = 8;
     let mut mpc = controller(MpcVariant::Weave);
-    let mut lane_at_end = None;
-    let sim = run(s, 3, &mut mpc, |sim, _| {
-        if let Some(v) = sim.vehicles().iter().find(|v| v.id == requester) {
-            if v.left_weaving_zone && lane_at_end.is_none() {
-                lane_at_end = Some(v.lane);
-            }
-        }
-    });
+    let (sim, lane_at_end) = lane_leaving_the_zone(s, 3, &mut mpc, requester);
     assert!(mpc.statistics().yielding_steps > 0, "nobody yielded");
     assert_eq!(lane_at_end, Some(1), "the requester missed its exit");
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
@@ -326,14 +332,7 @@ fn human_merging_into_a_cav_platoon(open_to_human_acceptance: bool) -> Option<u8
     let mut settings = MpcSettings::default();
     settings.exits.open_to_human_acceptance = open_to_human_acceptance;
     let mut mpc = MpcController::new(settings, Box::new(ConstantVelocity));
-    let mut lane_at_end = None;
-    let sim = run(s, 3, &mut mpc, |sim, _| {
-        if let Some(v) = sim.vehicles().iter().find(|v| v.id == driver) {
-            if v.left_weaving_zone && lane_at_end.is_none() {
-                lane_at_end = Some(v.lane);
-            }
-        }
-    });
+    let (sim, lane_at_end) = lane_leaving_the_zone(s, 3, &mut mpc, driver);
     assert!(mpc.statistics().yielding_steps > 0, "nobody yielded");
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
     lane_at_end
