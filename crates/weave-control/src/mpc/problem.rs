@@ -16,6 +16,16 @@
 //! QP's time gaps shrink by (1 - s u), a change into a gap another CAV claims is not solved, and
 //! at low speed a change asks only for the lateral progress it can make within the horizon.
 //! For the `paper` variant the plan is the default one and changes nothing.
+//!
+//! Lateral bounds, with W and L the vehicle's width and length, l_r its rear axle distance,
+//! y_lo and y_hi the outer borders of the lanes the plan uses, c = `body_clearance_m`:
+//!
+//! | variant | bounded | within |
+//! |---|---|---|
+//! | `paper` | p_y | [y_lo + W/2, y_hi - W/2] |
+//! | `weave` | p_y + (L/2) psi (front end), p_y - l_r psi (rear axle) | [y_lo + W/2 + c, y_hi - W/2 - c] |
+//!
+//! each bound widened to where the bounded points are now when a CAV is already beyond it.
 
 use std::collections::BTreeMap;
 
