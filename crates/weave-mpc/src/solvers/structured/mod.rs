@@ -16,10 +16,9 @@
 //! and the problem solved again, so the optimum is the full problem's. With the carry, an object
 //! keeps from its last answer the bounds that bound, the rows the shifted last inputs come near,
 //! and the safety rows that had to be added back (`sticky_margin`). With the carry and
-//! `active_set_guess`, the object also first tries the rows active at its last answer, one
-//! stage on, as the active set
-//! (`active.rs`): that answer is kept only when it passes the KKT check of the whole problem, else
-//! the iteration runs.
+//! `active_set_guess` (both on by default), the object also first tries the rows active at its
+//! last answer, one stage on, as the active set (`active.rs`): that answer is kept only when it
+//! passes the KKT check of the whole problem, else the iteration runs.
 //!
 //! Termination: primal residual <= e (1 + max |d|), reduced dual residual
 //! <= e (1 + max(|grad f|, |C' lambda|)), complementarity s' lambda <= e (1 + |f|), with
