@@ -88,7 +88,21 @@ enum EvalCmd {
     Predictor(predictor::EvalArgs),
 }
 
+/// Restore the default action of SIGPIPE. Rust ignores the signal, so that a write to a closed
+/// pipe (`weave simulate | head -1`) returns an error, and `println!` panics on that error with a
+/// backtrace; every output file is written by then, but the panic reads like a crash. With the
+/// default action the process ends quietly, as other Unix tools do.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called once at the start of `main`, before any other thread exists; SIG_DFL is a
+    // valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> anyhow::Result<()> {
+    restore_sigpipe();
     let cli = Cli::parse();
     match cli.command {
         Cmd::Simulate(a) => simulate::simulate(a),

@@ -66,6 +66,23 @@ fn simulate_writes_outputs_with_the_documented_keys() {
 }
 
 #[test]
+#[cfg(unix)]
+fn a_closed_stdout_ends_the_run_without_a_panic() {
+    // `weave validate FILE | true`: the reading end is closed before the child starts, so its
+    // one line of output meets a broken pipe.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/basel.toml");
+    let out = weave().args(["validate", scenario]).stdout(writer).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "stderr: {stderr}");
+    // Ended by the signal, as `head` leaves other tools, not by an error exit of its own.
+    use std::os::unix::process::ExitStatusExt;
+    const SIGPIPE: i32 = 13; // Linux and the BSDs
+    assert_eq!(out.status.signal(), Some(SIGPIPE), "status: {:?}", out.status);
+}
+
+#[test]
 fn validate_names_the_offending_field() {
     let dir = std::env::temp_dir().join(format!("weave-val-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
