@@ -109,9 +109,7 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
     cfg.validate().context("training settings")?;
     // Check the predictor once here, so that a bad name fails before the first episode.
     let probe = weave_experiments::setup::predictor(&a.predictor, None)?;
-    probe
-        .supports(env_cfg.mpc.config.horizon, spec.dt_s)
-        .map_err(|why| anyhow::anyhow!("{why}: use `--predictor cv` for this scenario"))?;
+    weave_experiments::setup::serves(&*probe, env_cfg.mpc.config.horizon, &spec).map_err(anyhow::Error::msg)?;
     let name = a.predictor.clone();
     let factory: weave_env::PredictorFactory =
         Box::new(move || weave_experiments::setup::predictor(&name, None).expect("the predictor loaded once already"));

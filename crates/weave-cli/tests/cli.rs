@@ -301,6 +301,28 @@ fn the_learned_predictor_refuses_a_scenario_step_it_was_not_trained_for() {
 }
 
 #[test]
+fn the_learned_predictor_refuses_a_road_it_was_not_trained_on() {
+    // The platoon check runs on one lane: the shipped model knows the Basel road only.
+    let base = std::env::temp_dir().join(format!("weave-cli-road-{}", std::process::id()));
+    let platoon = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/platoon.toml");
+    let run = |predictor: &str| {
+        weave()
+            .args(["simulate", "--controller", "mpc", "--duration", "2", "--quiet", "--predictor", predictor])
+            .args(["--scenario", platoon, "--out"])
+            .arg(base.join(predictor))
+            .output()
+            .unwrap()
+    };
+    let o = run("evolve");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("road.main_lanes") && err.contains("--predictor cv"), "{err}");
+    assert!(!base.join("evolve").join("metrics.json").exists(), "no outputs for a refused run");
+    assert!(run("cv").status.success());
+    std::fs::remove_dir_all(&base).ok();
+}
+
+#[test]
 fn train_upper_quick_writes_a_policy_that_simulate_runs() {
     let dir = std::env::temp_dir().join(format!("weave-cli-upper-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

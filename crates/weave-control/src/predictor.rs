@@ -71,6 +71,14 @@ pub trait TrajectoryPredictor: Send {
     fn supports(&self, _horizon: usize, _dt: f64) -> Result<(), String> {
         Ok(())
     }
+
+    /// Whether the predictor can serve a scenario on `road`: a learned model knows only the road
+    /// it was trained on (its features hold absolute positions), and off it its predictions are
+    /// meaningless. The error names the first field that differs. Checked where a controller is
+    /// built from a scenario (`weave_experiments::setup`), which refuses the scenario.
+    fn supports_road(&self, _road: &weave_sim::spec::RoadSpec) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Constant velocity: every vehicle keeps its speed and course (heading plus slip angle), except

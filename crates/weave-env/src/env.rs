@@ -61,6 +61,14 @@ impl UpperEnv {
             .steps_per_period(spec.dt_s)
             .map_err(|e| EnvError::Config { field: format!("upper.{}", e.field), why: e.why })?;
         let cells = weave_sim::Road::from_spec(&spec.road).cell_count();
+        if config.lower == LowerKind::Mpc {
+            // A learned predictor knows one step, horizon and road: refuse a scenario it cannot
+            // serve now rather than train on its constant-velocity fallback or its nonsense.
+            let p = predictor();
+            p.supports(config.mpc.config.horizon, spec.dt_s)
+                .and_then(|()| p.supports_road(&spec.road))
+                .map_err(|why| EnvError::Config { field: "predictor".into(), why: format!("{why}; use `cv`") })?;
+        }
         Ok(Self { spec, config, predictor, steps_per_period, cells, episode: None })
     }
 

@@ -178,6 +178,44 @@ fn bad_settings_and_actions_name_the_field() {
     }
 }
 
+/// A predictor that, like a learned model, serves only a road of two main lanes.
+struct TwoLaneOnly;
+
+impl weave_control::TrajectoryPredictor for TwoLaneOnly {
+    fn name(&self) -> &str {
+        "two-lane-only"
+    }
+    fn predict(
+        &mut self,
+        view: &weave_sim::WorldView<'_>,
+        scenes: &[weave_control::Scene],
+        horizon: usize,
+        dt: f64,
+    ) -> Vec<Vec<weave_control::Trajectory>> {
+        ConstantVelocity.predict(view, scenes, horizon, dt)
+    }
+    fn supports_road(&self, road: &weave_sim::spec::RoadSpec) -> Result<(), String> {
+        if road.main_lanes == 2 {
+            Ok(())
+        } else {
+            Err(format!("trained on 2 main lanes, not {}", road.main_lanes))
+        }
+    }
+}
+
+#[test]
+fn a_predictor_that_cannot_serve_the_road_is_refused_when_the_env_is_made() {
+    let factory = || -> PredictorFactory { Box::new(|| Box::new(TwoLaneOnly)) };
+    assert!(UpperEnv::new(short_peak(), EnvConfig::default(), factory()).is_ok());
+    let mut three = short_peak();
+    three.road.main_lanes = 3;
+    let err = UpperEnv::new(three.clone(), EnvConfig::default(), factory()).err().unwrap().to_string();
+    assert!(err.starts_with("predictor: trained on 2 main lanes, not 3"), "{err}");
+    // The HLC lower level predicts nothing.
+    let hlc = EnvConfig { lower: weave_env::LowerKind::Hlc, ..Default::default() };
+    assert!(UpperEnv::new(three, hlc, factory()).is_ok());
+}
+
 #[test]
 fn the_hlc_lower_level_takes_three_numbers_per_cell() {
     let cfg = EnvConfig { lower: weave_env::LowerKind::Hlc, ..Default::default() };

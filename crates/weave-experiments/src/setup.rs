@@ -78,6 +78,19 @@ pub fn predictor(name: &str, model_dir: Option<&Path>) -> Result<Box<dyn Traject
     }
 }
 
+/// Whether `predictor` serves an MPC of `horizon` steps on scenario `spec` (its step and its
+/// road); the error says what to do instead.
+pub fn serves(
+    predictor: &dyn TrajectoryPredictor,
+    horizon: usize,
+    spec: &ScenarioSpec,
+) -> std::result::Result<(), String> {
+    predictor
+        .supports(horizon, spec.dt_s)
+        .and_then(|()| predictor.supports_road(&spec.road))
+        .map_err(|why| format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
+}
+
 /// The controller of benchmark `name` for a run of `spec`, with `settings`; the MPC gets
 /// `predictor`, which must serve the scenario's step and the MPC horizon.
 pub fn controller(
@@ -88,11 +101,9 @@ pub fn controller(
 ) -> Result<Box<dyn weave_control::Controller>> {
     let err = |why: String| ExperimentError::Controller { name: name.into(), why };
     if name == "mpc" {
-        // A learned predictor knows one step and horizon; refuse a scenario it cannot serve
-        // rather than predict at constant velocity without saying so.
-        predictor.supports(settings.mpc.config.horizon, spec.dt_s).map_err(|why| {
-            err(format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
-        })?;
+        // A learned predictor knows one step, horizon and road; refuse a scenario it cannot
+        // serve rather than predict at constant velocity (or nonsense) without saying so.
+        serves(&*predictor, settings.mpc.config.horizon, spec).map_err(err)?;
     }
     weave_control::build_from(name, settings, predictor).map_err(err)
 }
@@ -161,9 +172,7 @@ pub fn bilevel(
             if let Some(s) = solver {
                 mpc.solver = s;
             }
-            predictor.supports(mpc.config.horizon, spec.dt_s).map_err(|why| {
-                err(format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
-            })?;
+            serves(&*predictor, mpc.config.horizon, &spec).map_err(err)?;
             weave_control::MpcController::new(mpc, predictor).into()
         }
         weave_env::LowerKind::Hlc => weave_control::HlcController::new(env.hlc).into(),

@@ -7,7 +7,10 @@
 //! and turns the relative predictions into absolute positions. The heading of a predicted step
 //! is the direction of its displacement where that is at least 0.5 m, else the current heading.
 //! A request the model was not trained for (a horizon or step length other than T_out and the
-//! dataset's dt) is answered by constant velocity.
+//! dataset's dt) is answered by constant velocity. A road other than the one the model was
+//! trained on is refused by `supports_road` (the features hold absolute positions: on a
+//! one-lane road the shipped model, trained on the Basel road, sent a CAV behind a starting
+//! driver into a full-lock swerve, and it then crawled at 1 m/s for a minute).
 
 use std::path::Path;
 
@@ -21,6 +24,7 @@ use crate::model::TrajectoryModel;
 use crate::scene::scene_sample;
 use crate::store::{load_model, model_from_card, ModelCard, CARD};
 use crate::tracks::Tracks;
+use weave_sim::spec::RoadSpec;
 
 /// Step length the models are trained for [s].
 pub const MODEL_DT: f64 = 0.2;
@@ -29,6 +33,8 @@ pub struct LearnedPredictor {
     name: String,
     model: InferenceModel,
     tracks: Tracks,
+    /// The road of its training data.
+    road: RoadSpec,
 }
 
 /// Folder of the shipped default model, relative to the repository root.
@@ -42,21 +48,31 @@ impl LearnedPredictor {
         // Every `TrajectoryModel` is built by `TrajectoryModel::new` (a record sets weights, not
         // layer shapes), so the inference path always accepts it.
         let model = InferenceModel::new(&model).expect("a TrajectoryModel has the inference path's architecture");
-        Self { name: name.into(), model, tracks: Tracks::rolling() }
+        Self { name: name.into(), model, tracks: Tracks::rolling(), road: crate::dataset::dataset_road() }
+    }
+
+    /// The same, for a model trained on `road` (a card's `road`).
+    fn with_road(name: &str, model: TrajectoryModel, road: RoadSpec) -> Self {
+        Self { road, ..Self::new(name, model) }
+    }
+
+    /// The road the model was trained on.
+    pub fn road(&self) -> &RoadSpec {
+        &self.road
     }
 
     /// The model of a model folder (card + weights).
     pub fn from_dir(dir: &Path) -> Result<Self, PredictError> {
         let device = Device::flex();
         let (card, model) = load_model(dir, &device)?;
-        Ok(Self::new(card.config.kind.name(), model))
+        Ok(Self::with_road(card.config.kind.name(), model, card.training_road()))
     }
 
     /// The shipped default model: `models/evolve` of the source tree, compiled into the binary
     /// (56 KB), so that it loads without any file or download; checked against its card's sha256.
     pub fn shipped() -> Result<Self, PredictError> {
         let (card, model) = shipped_model(&Device::flex())?;
-        Ok(Self::new(card.config.kind.name(), model))
+        Ok(Self::with_road(card.config.kind.name(), model, card.training_road()))
     }
 
     /// The card of the shipped model.
@@ -80,6 +96,28 @@ impl TrajectoryPredictor for LearnedPredictor {
             ));
         }
         Ok(())
+    }
+
+    fn supports_road(&self, road: &RoadSpec) -> Result<(), String> {
+        let (t, r) = (&self.road, road);
+        let differs: [(&str, String, String); 7] = [
+            ("main_lanes", t.main_lanes.to_string(), r.main_lanes.to_string()),
+            ("auxiliary_lane", t.auxiliary_lane.to_string(), r.auxiliary_lane.to_string()),
+            ("lane_width_m", t.lane_width_m.to_string(), r.lane_width_m.to_string()),
+            ("speed_limit_kmh", t.speed_limit_kmh.to_string(), r.speed_limit_kmh.to_string()),
+            ("upstream_m", t.upstream_m.to_string(), r.upstream_m.to_string()),
+            ("weaving_m", t.weaving_m.to_string(), r.weaving_m.to_string()),
+            ("downstream_m", t.downstream_m.to_string(), r.downstream_m.to_string()),
+        ];
+        // The cell count is the upper level's; the vehicles' motion does not depend on it.
+        match differs.iter().find(|(_, a, b)| a != b) {
+            None => Ok(()),
+            Some((field, trained, asked)) => Err(format!(
+                "the learned predictor `{}` was trained on another road: `road.{field}` is {asked} here, {trained} in \
+                 its training data",
+                self.name
+            )),
+        }
     }
 
     fn predict(&mut self, view: &WorldView<'_>, scenes: &[Scene], horizon: usize, dt: f64) -> Vec<Vec<Trajectory>> {

@@ -34,6 +34,18 @@ pub struct ModelCard {
     pub history: Vec<(usize, f64, f64)>,
     /// sha256 of `model.bpk`, hex.
     pub sha256: String,
+    /// The road of the training data (absent in cards written before 2026-12-20, whose data all
+    /// came from `weave dataset predictor` and so from the Basel road: see `training_road`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub road: Option<weave_sim::spec::RoadSpec>,
+}
+
+impl ModelCard {
+    /// The road the model was trained on: the card's, else the road of every dataset
+    /// `weave dataset predictor` makes.
+    pub fn training_road(&self) -> weave_sim::spec::RoadSpec {
+        self.road.clone().unwrap_or_else(crate::dataset::dataset_road)
+    }
 }
 
 /// Write `bytes` to `path` through a temporary file.

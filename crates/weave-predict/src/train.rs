@@ -236,6 +236,7 @@ fn write_card(
         val_rmse_m: st.best_val_rmse.unwrap_or(f64::NAN),
         history: st.history.clone(),
         sha256: sha,
+        road: Some(crate::dataset::dataset_road()),
     };
     write_atomic(&out.join(CARD), &serde_json::to_vec_pretty(&card).expect("card serialises"))?;
     Ok(card)

@@ -23,6 +23,31 @@ fn the_shipped_model_loads_and_matches_its_card() {
 }
 
 #[test]
+fn the_learned_predictor_serves_only_the_road_it_was_trained_on() {
+    let p = LearnedPredictor::shipped().unwrap();
+    let card = LearnedPredictor::shipped_card().unwrap();
+    assert_eq!(card.road.as_ref(), Some(&ScenarioSpec::basel().road), "the card names its road");
+    assert!(p.supports_road(&ScenarioSpec::basel().road).is_ok());
+    // The upper level's cells are no part of the vehicles' motion.
+    let mut road = peak(0.5, 10.0).road;
+    road.cells_per_lane = 10;
+    assert!(p.supports_road(&road).is_ok());
+    let mut one_lane = road.clone();
+    one_lane.main_lanes = 1;
+    one_lane.auxiliary_lane = false;
+    let e = p.supports_road(&one_lane).unwrap_err();
+    assert!(e.contains("road.main_lanes") && e.contains("is 1 here, 2"), "{e}");
+    let mut longer = road.clone();
+    longer.weaving_m += 100.0;
+    let e = p.supports_road(&longer).unwrap_err();
+    assert!(e.contains("road.weaving_m"), "{e}");
+    // A card written before cards named their road means the Basel road of every dataset.
+    let mut old = card.clone();
+    old.road = None;
+    assert_eq!(old.training_road(), ScenarioSpec::basel().road);
+}
+
+#[test]
 fn predictions_are_the_models_where_it_applies_and_constant_velocity_elsewhere() {
     let mut sim = Simulation::new(peak(0.5, 20.0), 3).expect("valid scenario");
     let mut p = LearnedPredictor::shipped().unwrap();
