@@ -90,6 +90,48 @@ fn lone_cav_crosses_into_the_auxiliary_lane_behind_a_dense_platoon() {
     assert_eq!(sim.counters().misses, 1, "the paper variant was expected to miss here");
 }
 
+#[test]
+fn a_cav_seeks_only_from_the_urgency_set_as_its_start() {
+    // Urgency of the lone CAV (one change): u = 1 - (535 - x) / 400, so u >= 0.2 from x = 215 m.
+    let mut settings = MpcSettings::default();
+    settings.exits.seek_min_urgency = 0.2;
+    let mut mpc = MpcController::new(settings, Box::new(ConstantVelocity));
+    let (mut seeking_early, mut seeking_late, mut last) = (0, 0, 0);
+    let mut changed_at = None;
+    let sim = run(platoon_scenario(), 1, &mut mpc, |sim, mpc| {
+        if let Some(cav) = sim.vehicles().iter().find(|v| v.kind == VehicleKind::Cav) {
+            if cav.lane == 0 && changed_at.is_none() {
+                changed_at = Some(cav.state.x);
+            }
+        }
+        let now = mpc.statistics().seeking_steps;
+        if now > last {
+            let cav = sim.vehicles().iter().find(|v| v.kind == VehicleKind::Cav).expect("the CAV is on the road");
+            // The step's decision was taken at the position before this step's move (< 6 m).
+            if cav.state.x < 215.0 - 6.0 {
+                seeking_early += 1;
+            } else {
+                seeking_late += 1;
+            }
+        }
+        last = now;
+    });
+    assert_eq!(seeking_early, 0, "the CAV sought a gap before its urgency reached 0.2");
+    assert!(seeking_late > 0, "nor after it");
+    assert!(changed_at.is_some_and(|x| x > 215.0), "the CAV changed at {changed_at:?}");
+    assert_eq!(sim.counters().misses, 0);
+    assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
+    // The default seeks from the start (the CAV is in the zone with u = 0).
+    let mut mpc = controller(MpcVariant::Weave);
+    let mut first = None;
+    run(platoon_scenario(), 1, &mut mpc, |sim, mpc| {
+        if first.is_none() && mpc.statistics().seeking_steps > 0 {
+            first = sim.vehicles().iter().find(|v| v.kind == VehicleKind::Cav).map(|v| v.state.x);
+        }
+    });
+    assert!(first.is_some_and(|x| x < 100.0), "the default started seeking at {first:?}");
+}
+
 /// Two CAVs, one on the auxiliary lane bound for the mainline and one on lane 2 bound for the
 /// off-ramp, beside the one usable gap of a human platoon on lane 1: at no step do two CAVs
 /// claim the same gap, and they never change into it at the same time.
@@ -248,6 +290,9 @@ fn settings_name_the_bad_field_and_variants_parse() {
     let mut s = MpcSettings::default();
     s.exits.seek_dv_mps = [3.0, 1.0];
     assert_eq!(s.validate().unwrap_err().field, "exits.seek_dv_mps");
+    let mut s = MpcSettings::default();
+    s.exits.seek_min_urgency = 1.0;
+    assert_eq!(s.validate().unwrap_err().field, "exits.seek_min_urgency");
     let mut s = MpcSettings::default();
     s.weights.exit_y = f64::NAN;
     assert_eq!(s.validate().unwrap_err().field, "weights.exit_y");

@@ -340,7 +340,7 @@ pub(crate) fn plan_exits(
         let Some(t) = toward_destination(view, me) else { continue };
         // From `seek_ahead_m` before the zone on (for the ramp border too: lining up on the ramp
         // keeps the zone entry clear; docs/mpc.md has the trials).
-        let near = me.state.x >= -cfg.seek_ahead_m;
+        let near = me.state.x >= -cfg.seek_ahead_m && plans[k].urgency >= cfg.seek_min_urgency;
         if !changing && near && me.state.x < road.weaving_end && t < road.lanes {
             seekers.push((k, t));
         }

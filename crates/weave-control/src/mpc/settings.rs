@@ -66,6 +66,9 @@ pub struct ExitConfig {
     /// A CAV that must cross the ramp border starts seeking a gap this far before the weaving
     /// zone [m] (150).
     pub seek_ahead_m: f64,
+    /// Urgency from which on a CAV seeks a gap [-] (0: from `seek_ahead_m` before the zone on).
+    /// Below it the CAV drives at its own lane's pace and changes only into a gap that comes by.
+    pub seek_min_urgency: f64,
     /// Proportional gain k_p of gap alignment: target speed v_gap + k_p (x* - x) [1/s] (0.4).
     pub seek_gain: f64,
     /// Largest speed difference to the gap while seeking, at urgency 0 and 1 [m/s] (1, 5).
@@ -94,6 +97,7 @@ impl Default for ExitConfig {
             exit_y_gain: 8.0,
             time_gap_shrink: 0.5,
             seek_ahead_m: 150.0,
+            seek_min_urgency: 0.0,
             seek_gain: 0.4,
             seek_dv_mps: [1.0, 5.0],
             seek_accel: 1.0,
@@ -114,6 +118,7 @@ impl ExitConfig {
         check(nonneg(self.exit_y_gain), "exits.exit_y_gain", "must be non-negative")?;
         check((0.0..=1.0).contains(&self.time_gap_shrink), "exits.time_gap_shrink", "must be in [0, 1]")?;
         check(nonneg(self.seek_ahead_m), "exits.seek_ahead_m", "must be non-negative")?;
+        check((0.0..1.0).contains(&self.seek_min_urgency), "exits.seek_min_urgency", "must be in [0, 1)")?;
         check(pos(self.seek_gain), "exits.seek_gain", "must be positive")?;
         let [lo, hi] = self.seek_dv_mps;
         check(pos(lo) && pos(hi) && lo <= hi, "exits.seek_dv_mps", "must be positive and ascending")?;
