@@ -275,18 +275,14 @@ fn weave_sim_basel() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/basel.toml")).unwrap()
 }
 
-#[test]
-fn the_learned_predictor_refuses_a_scenario_step_it_was_not_trained_for() {
-    let base = std::env::temp_dir().join(format!("weave-cli-dt-{}", std::process::id()));
-    std::fs::create_dir_all(&base).unwrap();
-    let sc = base.join("fine.toml");
-    let text = weave_sim_basel().replace("warmup_s = 600.0", "warmup_s = 4.0").replace("dt_s = 0.2", "dt_s = 0.1");
-    std::fs::write(&sc, text).unwrap();
+/// `weave simulate --controller mpc` on `scenario`: refused with the learned predictor, with an
+/// error naming `field` and pointing to `--predictor cv`, and no outputs; run with `cv`.
+fn assert_refused_by_the_learned_predictor(scenario: &std::path::Path, base: &std::path::Path, field: &str) {
     let run = |predictor: &str| {
         weave()
             .args(["simulate", "--controller", "mpc", "--penetration", "0.5", "--duration", "2", "--quiet"])
             .args(["--predictor", predictor, "--scenario"])
-            .arg(&sc)
+            .arg(scenario)
             .arg("--out")
             .arg(base.join(predictor))
             .output()
@@ -295,8 +291,19 @@ fn the_learned_predictor_refuses_a_scenario_step_it_was_not_trained_for() {
     let o = run("evolve");
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("dt_s") && err.contains("--predictor cv"), "{err}");
+    assert!(err.contains(field) && err.contains("--predictor cv"), "{err}");
+    assert!(!base.join("evolve").join("metrics.json").exists(), "no outputs for a refused run");
     assert!(run("cv").status.success());
+}
+
+#[test]
+fn the_learned_predictor_refuses_a_scenario_step_it_was_not_trained_for() {
+    let base = std::env::temp_dir().join(format!("weave-cli-dt-{}", std::process::id()));
+    std::fs::create_dir_all(&base).unwrap();
+    let sc = base.join("fine.toml");
+    let text = weave_sim_basel().replace("warmup_s = 600.0", "warmup_s = 4.0").replace("dt_s = 0.2", "dt_s = 0.1");
+    std::fs::write(&sc, text).unwrap();
+    assert_refused_by_the_learned_predictor(&sc, &base, "dt_s");
     std::fs::remove_dir_all(&base).ok();
 }
 
@@ -305,20 +312,7 @@ fn the_learned_predictor_refuses_a_road_it_was_not_trained_on() {
     // The platoon check runs on one lane: the shipped model knows the Basel road only.
     let base = std::env::temp_dir().join(format!("weave-cli-road-{}", std::process::id()));
     let platoon = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/platoon.toml");
-    let run = |predictor: &str| {
-        weave()
-            .args(["simulate", "--controller", "mpc", "--duration", "2", "--quiet", "--predictor", predictor])
-            .args(["--scenario", platoon, "--out"])
-            .arg(base.join(predictor))
-            .output()
-            .unwrap()
-    };
-    let o = run("evolve");
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("road.main_lanes") && err.contains("--predictor cv"), "{err}");
-    assert!(!base.join("evolve").join("metrics.json").exists(), "no outputs for a refused run");
-    assert!(run("cv").status.success());
+    assert_refused_by_the_learned_predictor(std::path::Path::new(platoon), &base, "road.main_lanes");
     std::fs::remove_dir_all(&base).ok();
 }
 
