@@ -100,7 +100,7 @@ impl TrajectoryPredictor for LearnedPredictor {
 
     fn supports_road(&self, road: &RoadSpec) -> Result<(), String> {
         let (t, r) = (&self.road, road);
-        let differs: [(&str, String, String); 7] = [
+        let fields: [(&str, String, String); 7] = [
             ("main_lanes", t.main_lanes.to_string(), r.main_lanes.to_string()),
             ("auxiliary_lane", t.auxiliary_lane.to_string(), r.auxiliary_lane.to_string()),
             ("lane_width_m", t.lane_width_m.to_string(), r.lane_width_m.to_string()),
@@ -110,7 +110,7 @@ impl TrajectoryPredictor for LearnedPredictor {
             ("downstream_m", t.downstream_m.to_string(), r.downstream_m.to_string()),
         ];
         // The cell count is the upper level's; the vehicles' motion does not depend on it.
-        match differs.iter().find(|(_, a, b)| a != b) {
+        match fields.iter().find(|(_, a, b)| a != b) {
             None => Ok(()),
             Some((field, trained, asked)) => Err(format!(
                 "the learned predictor `{}` was trained on another road: `road.{field}` is {asked} here, {trained} in \
