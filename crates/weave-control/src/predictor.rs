@@ -74,10 +74,15 @@ pub trait TrajectoryPredictor: Send {
 
     /// Whether the predictor can serve a scenario on `road`: a learned model knows only the road
     /// it was trained on (its features hold absolute positions), and off it its predictions are
-    /// meaningless. The error names the first field that differs. Checked where a controller is
-    /// built from a scenario (`weave_experiments::setup`), which refuses the scenario.
+    /// meaningless. The error names the first field that differs. Checked (through `serves`)
+    /// where a controller or the upper-level env is built from a scenario, which is then refused.
     fn supports_road(&self, _road: &weave_sim::spec::RoadSpec) -> Result<(), String> {
         Ok(())
+    }
+
+    /// Both checks for an MPC of `horizon` steps on a scenario with step `dt` on `road`.
+    fn serves(&self, horizon: usize, dt: f64, road: &weave_sim::spec::RoadSpec) -> Result<(), String> {
+        self.supports(horizon, dt).and_then(|()| self.supports_road(road))
     }
 }
 

@@ -64,9 +64,8 @@ impl UpperEnv {
         if config.lower == LowerKind::Mpc {
             // A learned predictor knows one step, horizon and road: refuse a scenario it cannot
             // serve now rather than train on its constant-velocity fallback or its nonsense.
-            let p = predictor();
-            p.supports(config.mpc.config.horizon, spec.dt_s)
-                .and_then(|()| p.supports_road(&spec.road))
+            predictor()
+                .serves(config.mpc.config.horizon, spec.dt_s, &spec.road)
                 .map_err(|why| EnvError::Config { field: "predictor".into(), why: format!("{why}; use `cv`") })?;
         }
         Ok(Self { spec, config, predictor, steps_per_period, cells, episode: None })

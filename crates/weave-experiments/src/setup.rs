@@ -86,8 +86,7 @@ pub fn serves(
     spec: &ScenarioSpec,
 ) -> std::result::Result<(), String> {
     predictor
-        .supports(horizon, spec.dt_s)
-        .and_then(|()| predictor.supports_road(&spec.road))
+        .serves(horizon, spec.dt_s, &spec.road)
         .map_err(|why| format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
 }
 

@@ -251,7 +251,6 @@ pub fn dataset_road() -> weave_sim::spec::RoadSpec {
 /// The scenario spec of a draw.
 pub fn scenario_spec(cfg: &DatasetConfig, d: &ScenarioDraw) -> ScenarioSpec {
     let mut s = ScenarioSpec::basel();
-    debug_assert_eq!(s.road, dataset_road());
     s.name = format!("predictor-dataset-{}", d.index);
     s.warmup_s = cfg.warmup_s;
     s.duration_s = cfg.duration_s;

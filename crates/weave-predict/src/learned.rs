@@ -56,11 +56,6 @@ impl LearnedPredictor {
         Self { road, ..Self::new(name, model) }
     }
 
-    /// The road the model was trained on.
-    pub fn road(&self) -> &RoadSpec {
-        &self.road
-    }
-
     /// The model of a model folder (card + weights).
     pub fn from_dir(dir: &Path) -> Result<Self, PredictError> {
         let device = Device::flex();
