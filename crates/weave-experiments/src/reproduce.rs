@@ -99,6 +99,9 @@ pub fn selected(o: &ReproduceOptions) -> Result<Vec<ExperimentSpec>> {
     Ok(if o.quick { specs.iter().map(ExperimentSpec::quick).collect() } else { specs })
 }
 
+/// Run every selected experiment, one after the other (each experiment's runs in parallel), and
+/// rewrite the report after each: a reproduction that spans several sessions thus has the
+/// tables and figures of its finished experiments long before the last run.
 pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
     let start = Instant::now();
     let chosen = selected(o)?;
@@ -106,41 +109,91 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
     // when their runs are all finished, and are listed as not yet run otherwise.
     let every = selected(&ReproduceOptions { only: None, ..o.clone() })?;
     std::fs::create_dir_all(&o.out).map_err(|e| ExperimentError::io(&o.out, e))?;
+    let _lock = lock(&o.out)?;
     let runner = Runner { root: o.out.clone(), jobs: o.jobs, progress: o.progress, predictor: o.predictor.clone() };
-    let all: Vec<_> = chosen.iter().flat_map(runs_of).collect();
-    let (_, counts) = runner.run(&all)?;
-    let mut sections = Vec::new();
-    for e in &every {
-        let runs = runs_of(e);
-        let is_chosen = chosen.iter().any(|c| c.name == e.name);
-        let ready = match e.kind {
-            ExperimentKind::PredictorAccuracy => is_chosen || crate::predictor_accuracy::dataset_ready(e, &o.out),
-            _ => is_chosen || runner.all_finished(&runs),
-        };
-        if !ready {
-            sections.push(Section::new(
-                e,
-                format!("Not yet run: `weave reproduce{} --only {}`.\n", if o.quick { " --quick" } else { "" }, e.name),
-                Vec::new(),
-            ));
-            continue;
+    // Experiments share runs (the hour's table and its diagrams): count each run once.
+    let mut keys: Vec<String> = chosen.iter().flat_map(runs_of).map(|r| r.key()).collect();
+    keys.sort();
+    keys.dedup();
+    let mut made = 0;
+    let mut sections: Vec<Option<Section>> = vec![None; every.len()];
+    let mut readme = PathBuf::new();
+    for c in &chosen {
+        let (_, counts) = runner.run(&runs_of(c))?;
+        made += counts.made;
+        let i = every.iter().position(|e| e.name == c.name).expect("a chosen experiment is in the folder");
+        sections[i] = Some(section(&every[i], &runner, &o.out)?);
+        // The experiments not chosen join the report once their runs are all finished.
+        for (k, e) in every.iter().enumerate() {
+            let finished = match e.kind {
+                ExperimentKind::PredictorAccuracy => crate::predictor_accuracy::dataset_ready(e, &o.out),
+                _ => runner.all_finished(&runs_of(e)),
+            };
+            if sections[k].is_none() && !chosen.iter().any(|c| c.name == e.name) && finished {
+                sections[k] = Some(section(e, &runner, &o.out)?);
+            }
         }
-        let (results, _) = runner.run(&runs)?;
-        let dir = o.out.join(&e.name);
-        std::fs::create_dir_all(&dir).map_err(|x| ExperimentError::io(&dir, x))?;
-        let mut section = match e.kind {
-            ExperimentKind::BenchmarkTable => crate::benchmark_table::write(e, &results, &o.out)?,
-            ExperimentKind::Diagrams => crate::diagrams::write(e, &results, &o.out)?,
-            ExperimentKind::Capacity => crate::capacity::write(e, &results, &o.out)?,
-            ExperimentKind::Sensitivity => crate::capacity::write_sensitivity(e, &results, &o.out)?,
-            ExperimentKind::PredictorAccuracy => crate::predictor_accuracy::write(e, &o.out)?,
-        };
-        if !results.is_empty() {
-            write_runs_csv(&dir.join("runs.csv"), &results)?;
-            section.files.push(PathBuf::from(&e.name).join("runs.csv"));
-        }
-        sections.push(section);
+        readme = write_report(o, &every, &sections)?;
     }
+    if chosen.is_empty() {
+        readme = write_report(o, &every, &sections)?;
+    }
+    let sections = every.iter().zip(sections).map(|(e, s)| s.unwrap_or_else(|| not_yet_run(e, o.quick))).collect();
+    let counts = RunCounts { made, found: keys.len() - made };
+    Ok(ReproduceSummary { readme, counts, sections, wall_s: start.elapsed().as_secs_f64() })
+}
+
+/// The lock file of an output folder, held (an advisory lock, released when the process ends,
+/// however it ends) while a reproduction writes there: two reproductions into one folder would
+/// make the same run at once in the same temporary folder.
+pub const LOCK_FILE: &str = ".reproduce.lock";
+
+fn lock(out: &Path) -> Result<std::fs::File> {
+    let path = out.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| ExperimentError::io(&path, e))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(ExperimentError::Busy { path: out.to_path_buf() }),
+        Err(std::fs::TryLockError::Error(e)) => Err(ExperimentError::io(&path, e)),
+    }
+}
+
+/// The tables and figures of experiment `e`, whose runs are all finished.
+fn section(e: &ExperimentSpec, runner: &Runner, out: &Path) -> Result<Section> {
+    let (results, _) = runner.run(&runs_of(e))?;
+    let dir = out.join(&e.name);
+    std::fs::create_dir_all(&dir).map_err(|x| ExperimentError::io(&dir, x))?;
+    let mut section = match e.kind {
+        ExperimentKind::BenchmarkTable => crate::benchmark_table::write(e, &results, out)?,
+        ExperimentKind::Diagrams => crate::diagrams::write(e, &results, out)?,
+        ExperimentKind::Capacity => crate::capacity::write(e, &results, out)?,
+        ExperimentKind::Sensitivity => crate::capacity::write_sensitivity(e, &results, out)?,
+        ExperimentKind::PredictorAccuracy => crate::predictor_accuracy::write(e, out)?,
+    };
+    if !results.is_empty() {
+        write_runs_csv(&dir.join("runs.csv"), &results)?;
+        section.files.push(PathBuf::from(&e.name).join("runs.csv"));
+    }
+    Ok(section)
+}
+
+fn not_yet_run(e: &ExperimentSpec, quick: bool) -> Section {
+    Section::new(
+        e,
+        format!("Not yet run: `weave reproduce{} --only {}`.\n", if quick { " --quick" } else { "" }, e.name),
+        Vec::new(),
+    )
+}
+
+/// `DIR/README.md` with the sections made so far.
+fn write_report(o: &ReproduceOptions, every: &[ExperimentSpec], sections: &[Option<Section>]) -> Result<PathBuf> {
+    let sections: Vec<Section> =
+        every.iter().zip(sections).map(|(e, s)| s.clone().unwrap_or_else(|| not_yet_run(e, o.quick))).collect();
     let preamble = format!(
         "Made by `weave reproduce{}` from the experiment files in `{}`: Yan, Liang and Yang, \
          *Bi-Level Control of Weaving Sections in Mixed Traffic Environments with Connected and \
@@ -155,6 +208,5 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
             "Seeds 1-5 are the test seeds; nothing was tuned or trained on them."
         }
     );
-    let readme = write_readme(&o.out, "Reproduction of the paper's experiments", &preamble, &sections)?;
-    Ok(ReproduceSummary { readme, counts, sections, wall_s: start.elapsed().as_secs_f64() })
+    write_readme(&o.out, "Reproduction of the paper's experiments", &preamble, &sections)
 }

@@ -4,10 +4,10 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use serde_json::Value;
 use weave_sim::Simulation;
 
@@ -68,11 +68,8 @@ impl Runner {
                 todo.push(r);
             }
         }
-        // The slowest first (MPC at high penetration), so that the pool ends evenly.
-        todo.sort_by(|a, b| {
-            let cost = |r: &RunSpec| (r.benchmark.name() == "mpc", (r.penetration * 100.0) as i64);
-            cost(b).cmp(&cost(a))
-        });
+        // The slowest first (an MPC at high penetration), so that the pool ends evenly.
+        todo.sort_by_key(|r| std::cmp::Reverse((r.benchmark.uses_mpc(), (r.penetration * 100.0).round() as i64)));
         let pb = if self.progress && !todo.is_empty() {
             let pb = ProgressBar::new(todo.len() as u64);
             pb.set_style(
@@ -83,25 +80,34 @@ impl Runner {
         } else {
             ProgressBar::hidden()
         };
+        // Each worker takes the next run of the list: the runs start in the order above (a
+        // parallel iterator would split the list and start one worker in its middle).
+        let next = AtomicUsize::new(0);
+        let done = AtomicUsize::new(0);
+        let failures = Mutex::new(Vec::new());
+        // The runs' own parallel work (the CAVs of a step) shares the same `jobs` threads.
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(self.jobs.max(1))
             .build()
             .map_err(|e| ExperimentError::Run { run: "pool".into(), why: e.to_string() })?;
-        let done = AtomicUsize::new(0);
-        let made: Vec<Result<()>> = pool.install(|| {
-            todo.par_iter()
-                .with_max_len(1)
-                .map(|r| {
+        pool.scope(|scope| {
+            for _ in 0..self.jobs.max(1) {
+                scope.spawn(|_| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(r) = todo.get(i) else { break };
                     pb.set_message(r.key());
-                    let out = self.make(r);
+                    if let Err(e) = self.make(r) {
+                        failures.lock().unwrap_or_else(|p| p.into_inner()).push((i, e));
+                    }
                     pb.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
-                    out
-                })
-                .collect()
+                });
+            }
         });
         pb.finish_and_clear();
-        for m in made {
-            m?;
+        let mut failures = failures.into_inner().unwrap_or_else(|p| p.into_inner());
+        failures.sort_by_key(|(i, _)| *i);
+        if let Some((_, e)) = failures.into_iter().next() {
+            return Err(e);
         }
         let mut results = Vec::with_capacity(runs.len());
         for r in runs {

@@ -209,3 +209,32 @@ fn the_shipped_experiment_files_are_valid() {
         assert!(s.grid.seeds.iter().all(|x| (1..=5).contains(x)), "{}", s.name);
     }
 }
+
+#[test]
+fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
+    let root = temp_dir("busy");
+    let experiments = root.join("experiments");
+    std::fs::create_dir_all(&experiments).unwrap();
+    write_experiments(&experiments);
+    let out = root.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // Another reproduction holds the folder's lock.
+    let held = std::fs::File::create(out.join(weave_experiments::reproduce::LOCK_FILE)).unwrap();
+    held.try_lock().unwrap();
+    let o = ReproduceOptions {
+        experiments,
+        out: out.clone(),
+        quick: false,
+        only: Some("benchmark".into()),
+        jobs: 1,
+        progress: false,
+        predictor: "cv".into(),
+    };
+    let err = reproduce(&o).expect_err("the folder is busy").to_string();
+    assert!(err.contains("another `weave reproduce`") && err.contains(&out.display().to_string()), "{err}");
+    assert!(!out.join("runs").exists() && !out.join("README.md").exists());
+    // Once the other one has ended, the folder is free.
+    drop(held);
+    assert!(reproduce(&o).is_ok());
+    let _ = std::fs::remove_dir_all(&root);
+}
