@@ -59,22 +59,30 @@ fn mean(xs: &[f64]) -> f64 {
     xs.iter().sum::<f64>() / xs.len() as f64
 }
 
-#[test]
-fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
-    let root = temp_dir("tiny");
+/// A temporary folder with the tiny experiment files, and the options of a full (not quick)
+/// reproduction of them with constant-velocity predictions into its `out`.
+fn tiny(name: &str, only: Option<&str>, jobs: usize) -> (PathBuf, ReproduceOptions) {
+    let root = temp_dir(name);
     let experiments = root.join("experiments");
     std::fs::create_dir_all(&experiments).unwrap();
     write_experiments(&experiments);
     let out = root.join("out");
     let o = ReproduceOptions {
         experiments,
-        out: out.clone(),
+        out,
         quick: false,
-        only: None,
-        jobs: 2,
+        only: only.map(String::from),
+        jobs,
         progress: false,
         predictor: "cv".into(),
     };
+    (root, o)
+}
+
+#[test]
+fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
+    let (root, o) = tiny("tiny", None, 2);
+    let out = o.out.clone();
     let first = reproduce(&o).expect("the reproduction runs");
     // HDM at 0 % and HLC-L, MPC at 50 %, two seeds: 6 runs for the table and the diagrams (shared),
     // 12 for the capacity. Bi-Level-G, where its policy is shipped, adds 2 + 4 and the 4 of the
@@ -212,24 +220,12 @@ fn the_shipped_experiment_files_are_valid() {
 
 #[test]
 fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
-    let root = temp_dir("busy");
-    let experiments = root.join("experiments");
-    std::fs::create_dir_all(&experiments).unwrap();
-    write_experiments(&experiments);
-    let out = root.join("out");
+    let (root, o) = tiny("busy", Some("benchmark"), 1);
+    let out = o.out.clone();
     std::fs::create_dir_all(&out).unwrap();
     // Another reproduction holds the folder's lock.
     let held = std::fs::File::create(out.join(weave_experiments::reproduce::LOCK_FILE)).unwrap();
     held.try_lock().unwrap();
-    let o = ReproduceOptions {
-        experiments,
-        out: out.clone(),
-        quick: false,
-        only: Some("benchmark".into()),
-        jobs: 1,
-        progress: false,
-        predictor: "cv".into(),
-    };
     let err = reproduce(&o).expect_err("the folder is busy").to_string();
     assert!(err.contains("another `weave reproduce`") && err.contains(&out.display().to_string()), "{err}");
     assert!(!out.join("runs").exists() && !out.join("README.md").exists());
