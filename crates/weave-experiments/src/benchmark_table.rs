@@ -178,10 +178,15 @@ fn markdown(e: &ExperimentSpec, rows: &[Row], base_speed: Option<f64>, base_flow
     let seeds: Vec<String> = e.grid.seeds.iter().map(|s| s.to_string()).collect();
     let mut md = format!(
         "Scenario `{}`{}, seeds {}: mean ± standard deviation over the seeds; in parentheses the \
-         improvement over HDM at 0 %. The paper's numbers (its table in section V-B) beside ours.\n\n",
+         improvement over HDM at 0 %. The paper's numbers (its table in section V-B) beside ours{}.\n\n",
         e.grid.scenario,
         e.grid.duration_s.map(|d| format!(" ({d} s measured)")).unwrap_or_default(),
-        seeds.join(", ")
+        seeds.join(", "),
+        if e.grid.scenario == "basel" && e.grid.duration_s.is_none() {
+            ""
+        } else {
+            "; the paper's are for its hour of the Basel section (16:00-17:00), not for this scenario"
+        }
     );
     md.push_str("| penetration | benchmark | speed km/h | paper speed km/h | exit flow veh/(lane h) | paper exit flow | misses | CAV misses | miss share | collisions |\n");
     md.push_str("|---|---|---|---|---|---|---|---|---|---|\n");

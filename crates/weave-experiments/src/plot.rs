@@ -100,6 +100,25 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - m, hi + m)
 }
 
+/// A tick label with no more decimals than the axis span needs ("20", not "20.0", on a
+/// 0-100 axis; "0.25" on a 0-1 axis).
+fn tick(v: f64, span: f64) -> String {
+    let decimals = if span >= 20.0 {
+        0
+    } else if span >= 2.0 {
+        1
+    } else {
+        (2.0 - span.max(1e-12).log10().floor()).clamp(2.0, 6.0) as usize
+    };
+    let t = format!("{v:.decimals$}");
+    // No "-0" for a tick at zero.
+    if t.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+        t.trim_start_matches('-').to_string()
+    } else {
+        t
+    }
+}
+
 fn render<DB: DrawingBackend>(chart: &Chart, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -116,7 +135,10 @@ where
         .y_label_area_size(65)
         .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
         .map_err(|x| e(&x))?;
+    let (fx, fy) = (|v: &f64| tick(*v, xs.1 - xs.0), |v: &f64| tick(*v, ys.1 - ys.0));
     c.configure_mesh()
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
         .x_desc(chart.x_label.as_str())
         .y_desc(chart.y_label.as_str())
         .label_style(("sans-serif", 15))
@@ -160,4 +182,20 @@ where
         .draw()
         .map_err(|x| e(&x))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick;
+
+    #[test]
+    fn tick_labels_carry_only_the_decimals_the_axis_needs() {
+        assert_eq!(tick(20.0, 110.0), "20");
+        assert_eq!(tick(1500.0, 600.0), "1500");
+        assert_eq!(tick(62.5, 5.0), "62.5");
+        assert_eq!(tick(0.25, 1.0), "0.25");
+        assert_eq!(tick(0.004, 0.01), "0.0040");
+        assert_eq!(tick(-0.0001, 110.0), "0");
+        assert_eq!(tick(-5.0, 110.0), "-5");
+    }
 }
