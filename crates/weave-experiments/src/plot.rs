@@ -101,15 +101,10 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// A tick label with no more decimals than the axis span needs ("20", not "20.0", on a
-/// 0-100 axis; "0.25" on a 0-1 axis).
+/// 0-100 axis; "0.25" on a 0-1 axis): enough for a step of a twentieth of the span, finer than
+/// the steps plotters puts labels at.
 fn tick(v: f64, span: f64) -> String {
-    let decimals = if span >= 20.0 {
-        0
-    } else if span >= 2.0 {
-        1
-    } else {
-        (2.0 - span.max(1e-12).log10().floor()).clamp(2.0, 6.0) as usize
-    };
+    let decimals = (-(span.max(1e-12) / 20.0).log10().floor()).clamp(0.0, 8.0) as usize;
     let t = format!("{v:.decimals$}");
     // No "-0" for a tick at zero.
     if t.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
@@ -195,6 +190,7 @@ mod tests {
         assert_eq!(tick(62.5, 5.0), "62.5");
         assert_eq!(tick(0.25, 1.0), "0.25");
         assert_eq!(tick(0.004, 0.01), "0.0040");
+        assert_eq!(tick(0.5, 0.58), "0.50");
         assert_eq!(tick(-0.0001, 110.0), "0");
         assert_eq!(tick(-5.0, 110.0), "-5");
     }
