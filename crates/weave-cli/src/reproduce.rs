@@ -29,6 +29,10 @@ pub struct ReproduceArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Print how many runs of each experiment are finished in the output folder, and stop
+    /// (makes and writes nothing).
+    #[arg(long)]
+    pub status: bool,
 }
 
 pub fn run(a: ReproduceArgs) -> Result<()> {
@@ -43,6 +47,20 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         progress: !a.quiet,
         predictor: a.predictor,
     };
+    if a.status {
+        let st = weave_experiments::reproduce::status(&o)?;
+        for e in &st {
+            println!(
+                "{}: {} of {} runs finished ({} left, {} of them with an MPC)",
+                e.name,
+                e.finished,
+                e.runs,
+                e.runs - e.finished,
+                e.mpc_left
+            );
+        }
+        return Ok(());
+    }
     let s = reproduce(&o)?;
     println!(
         "{} experiments, {} runs made, {} found finished, {:.0} s wall",

@@ -143,6 +143,50 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
     Ok(ReproduceSummary { readme, counts, sections, wall_s: start.elapsed().as_secs_f64() })
 }
 
+/// How far the runs of one experiment are: what `weave reproduce --status` prints.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ExperimentStatus {
+    pub name: String,
+    /// Distinct runs of the experiment (runs it shares with another are counted in both; the
+    /// predictor table counts its dataset as one run).
+    pub runs: usize,
+    /// Of those, the finished ones (their `metrics.json` exists).
+    pub finished: usize,
+    /// Of the unfinished ones, those that run an MPC (the slow ones).
+    pub mpc_left: usize,
+}
+
+/// Where the reproduction into `o.out` stands, per experiment that `o` selects; makes and
+/// writes nothing (and takes no lock: it only reads).
+pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
+    let runner = Runner { root: o.out.clone(), jobs: 1, progress: false, predictor: o.predictor.clone() };
+    selected(o)?
+        .iter()
+        .map(|e| {
+            if e.kind == ExperimentKind::PredictorAccuracy {
+                // Its one unit of work is the dataset it draws; the evaluation takes seconds.
+                let ready = crate::predictor_accuracy::dataset_ready(e, &o.out);
+                return Ok(ExperimentStatus {
+                    name: e.name.clone(),
+                    runs: 1,
+                    finished: usize::from(ready),
+                    mpc_left: 0,
+                });
+            }
+            let mut runs = runs_of(e);
+            runs.sort_by_key(|r| r.key());
+            runs.dedup_by_key(|r| r.key());
+            let left: Vec<_> = runs.iter().filter(|r| !runner.all_finished(std::slice::from_ref(r))).collect();
+            Ok(ExperimentStatus {
+                name: e.name.clone(),
+                runs: runs.len(),
+                finished: runs.len() - left.len(),
+                mpc_left: left.iter().filter(|r| r.benchmark.uses_mpc()).count(),
+            })
+        })
+        .collect()
+}
+
 /// The lock file of an output folder, held (an advisory lock, released when the process ends,
 /// however it ends) while a reproduction writes there: two reproductions into one folder would
 /// make the same run at once in the same temporary folder.

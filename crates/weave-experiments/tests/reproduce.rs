@@ -223,6 +223,15 @@ fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
     let (root, o) = tiny("busy", Some("benchmark"), 1);
     let out = o.out.clone();
     std::fs::create_dir_all(&out).unwrap();
+    let status = |o: &ReproduceOptions| {
+        let o = ReproduceOptions { only: None, ..o.clone() };
+        weave_experiments::reproduce::status(&o)
+            .unwrap()
+            .into_iter()
+            .map(|e| (e.name, e.finished, e.runs))
+            .collect::<Vec<_>>()
+    };
+    assert!(status(&o).iter().all(|&(_, finished, runs)| finished == 0 && runs > 0), "{:?}", status(&o));
     // Another reproduction holds the folder's lock.
     let held = std::fs::File::create(out.join(weave_experiments::reproduce::LOCK_FILE)).unwrap();
     held.try_lock().unwrap();
@@ -232,5 +241,13 @@ fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
     // Once the other one has ended, the folder is free.
     drop(held);
     assert!(reproduce(&o).is_ok());
+    // The benchmark table's runs are finished; the diagrams share them; the capacity has none.
+    for (name, finished, runs) in status(&o) {
+        match name.as_str() {
+            "benchmark" | "diagrams" => assert_eq!(finished, runs, "{name}"),
+            "capacity" | "sensitivity" => assert_eq!(finished, 0, "{name}"),
+            _ => {}
+        }
+    }
     let _ = std::fs::remove_dir_all(&root);
 }
