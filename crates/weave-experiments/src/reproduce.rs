@@ -125,11 +125,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
         sections[i] = Some(section(&every[i], &runner, &o.out)?);
         // The experiments not chosen join the report once their runs are all finished.
         for (k, e) in every.iter().enumerate() {
-            let finished = match e.kind {
-                ExperimentKind::PredictorAccuracy => crate::predictor_accuracy::dataset_ready(e, &o.out),
-                _ => runner.all_finished(&runs_of(e)),
-            };
-            if sections[k].is_none() && !chosen.iter().any(|c| c.name == e.name) && finished {
+            if sections[k].is_none() && !chosen.iter().any(|c| c.name == e.name) && finished(e, &runner) {
                 sections[k] = Some(section(e, &runner, &o.out)?);
             }
         }
@@ -165,7 +161,7 @@ pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
         .map(|e| {
             if e.kind == ExperimentKind::PredictorAccuracy {
                 // Its one unit of work is the dataset it draws; the evaluation takes seconds.
-                let ready = crate::predictor_accuracy::dataset_ready(e, &o.out);
+                let ready = finished(e, &runner);
                 return Ok(ExperimentStatus {
                     name: e.name.clone(),
                     runs: 1,
@@ -176,7 +172,7 @@ pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
             let mut runs = runs_of(e);
             runs.sort_by_key(|r| r.key());
             runs.dedup_by_key(|r| r.key());
-            let left: Vec<_> = runs.iter().filter(|r| !runner.all_finished(std::slice::from_ref(r))).collect();
+            let left: Vec<_> = runs.iter().filter(|r| !runner.is_finished(r)).collect();
             Ok(ExperimentStatus {
                 name: e.name.clone(),
                 runs: runs.len(),
@@ -185,6 +181,15 @@ pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
             })
         })
         .collect()
+}
+
+/// Whether experiment `e` has everything its tables need: all its runs, or for the predictor
+/// table its dataset.
+fn finished(e: &ExperimentSpec, runner: &Runner) -> bool {
+    match e.kind {
+        ExperimentKind::PredictorAccuracy => crate::predictor_accuracy::dataset_ready(e, &runner.root),
+        _ => runner.all_finished(&runs_of(e)),
+    }
 }
 
 /// The lock file of an output folder, held (an advisory lock, released when the process ends,

@@ -54,9 +54,14 @@ impl Runner {
         self.root.join("runs").join(r.key())
     }
 
+    /// Whether run `r` is finished (its `metrics.json` exists).
+    pub fn is_finished(&self, r: &RunSpec) -> bool {
+        self.run_dir(r).join("metrics.json").exists()
+    }
+
     /// Whether every run of `runs` is finished.
     pub fn all_finished(&self, runs: &[RunSpec]) -> bool {
-        runs.iter().all(|r| self.run_dir(r).join("metrics.json").exists())
+        runs.iter().all(|r| self.is_finished(r))
     }
 
     /// Make every run of `runs` that is not finished, `jobs` at a time; all results in the order
@@ -64,7 +69,7 @@ impl Runner {
     pub fn run(&self, runs: &[RunSpec]) -> Result<(Vec<RunResult>, RunCounts)> {
         let mut todo: Vec<&RunSpec> = Vec::new();
         for r in runs {
-            if !self.run_dir(r).join("metrics.json").exists() && !todo.iter().any(|t| t.key() == r.key()) {
+            if !self.is_finished(r) && !todo.iter().any(|t| t.key() == r.key()) {
                 todo.push(r);
             }
         }
