@@ -123,9 +123,11 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
         made += counts.made;
         let i = every.iter().position(|e| e.name == c.name).expect("a chosen experiment is in the folder");
         sections[i] = Some(section(&every[i], &runner, &o.out)?);
-        // The experiments not chosen join the report once their runs are all finished.
+        // Every experiment not reached yet joins the report as soon as its runs are all
+        // finished, whether or not it was chosen: one finished by an earlier call (`--only`, or
+        // an earlier session) must not show as not yet run while this call works on another.
         for (k, e) in every.iter().enumerate() {
-            if sections[k].is_none() && !chosen.iter().any(|c| c.name == e.name) && finished(e, &runner) {
+            if sections[k].is_none() && finished(e, &runner) {
                 sections[k] = Some(section(e, &runner, &o.out)?);
             }
         }

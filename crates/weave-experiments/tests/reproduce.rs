@@ -251,3 +251,25 @@ fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
     }
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn an_experiment_finished_earlier_is_in_the_report_while_the_others_run() {
+    let (root, o) = tiny("early", Some("predictor"), 2);
+    let out = o.out.clone();
+    reproduce(&o).expect("the predictor table alone");
+    // The whole folder next, with one capacity run that cannot be written (a file where its
+    // temporary folder goes): the reproduction fails at the capacity, after the benchmark
+    // table, and the report it wrote after the benchmark table must already hold the
+    // predictor's table, which comes later in the order but has nothing left to run.
+    let blocker = out.join("runs/basel-peak/hlc-l/p0.50/s101-d30-w20-q3000.partial");
+    std::fs::create_dir_all(blocker.parent().unwrap()).unwrap();
+    std::fs::write(&blocker, "not a folder").unwrap();
+    let all = ReproduceOptions { only: None, ..o.clone() };
+    let err = reproduce(&all).expect_err("the blocked capacity run fails").to_string();
+    assert!(err.contains("s101-d30-w20-q3000"), "{err}");
+    let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
+    assert!(readme.contains("predictor/predictor_rmse.csv"), "{readme}");
+    assert!(!readme.contains("--only predictor"), "{readme}");
+    assert!(readme.contains("--only capacity"), "the failed capacity is not yet run: {readme}");
+    let _ = std::fs::remove_dir_all(&root);
+}
