@@ -29,8 +29,9 @@ pub struct ReproduceArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Print how many runs of each experiment are finished in the output folder, and stop
-    /// (makes and writes nothing).
+    /// Print how many runs of each experiment are finished in the output folder and about how
+    /// long the others will take (from the finished runs' wall times), and stop (makes and
+    /// writes nothing).
     #[arg(long)]
     pub status: bool,
 }
@@ -48,17 +49,26 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         predictor: a.predictor,
     };
     if a.status {
-        let st = weave_experiments::reproduce::status(&o)?;
-        for e in &st {
+        for e in &weave_experiments::reproduce::status(&o)? {
             println!(
-                "{}: {} of {} runs finished ({} left, {} of them with an MPC)",
+                "{}: {} of {} runs finished ({} left, {} of them with an MPC{})",
                 e.name,
                 e.finished,
                 e.runs,
                 e.runs - e.finished,
-                e.mpc_left
+                e.mpc_left,
+                priced(&e.left)
             );
         }
+        let left = weave_experiments::reproduce::time_left(&o)?;
+        println!(
+            "in all, each shared run once: {} of run time left, about {} of wall time at {} jobs{} \
+             (the median wall time of the finished runs of the same kind)",
+            hours(left.run_s),
+            hours(left.run_s / o.jobs as f64),
+            o.jobs,
+            if left.unestimated > 0 { format!(", {} runs not estimated", left.unestimated) } else { String::new() }
+        );
         return Ok(());
     }
     let s = reproduce(&o)?;
@@ -74,4 +84,23 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     }
     println!("report: {}", s.readme.display());
     Ok(())
+}
+
+/// `; about 2.5 h of run time`, with the runs that could not be priced.
+fn priced(e: &weave_experiments::cost::Estimate) -> String {
+    match (e.run_s > 0.0, e.unestimated) {
+        (false, 0) => String::new(),
+        (true, 0) => format!("; about {} of run time", hours(e.run_s)),
+        (true, n) => format!("; about {} of run time, {n} not estimated", hours(e.run_s)),
+        (false, n) => format!("; {n} not estimated"),
+    }
+}
+
+/// Seconds as minutes below an hour, else hours.
+fn hours(s: f64) -> String {
+    if s < 3600.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
 }

@@ -4,7 +4,8 @@
 //! paper's section V; [`grid`] turns each into simulation runs, [`runner`] makes them in
 //! parallel and resumably, and the analysis modules turn the runs' `metrics.json`,
 //! `cumulative.csv` and `aggregates.csv` into CSVs, markdown tables and figures ([`plot`]), which
-//! [`report`] gathers into `README.md`. [`setup`] holds the scenario, predictor and controller
+//! [`report`] gathers into `README.md`; [`cost`] estimates the run time an interrupted
+//! reproduction has left from its finished runs. [`setup`] holds the scenario, predictor and controller
 //! construction that the CLI shares.
 //!
 //! | module | experiment kind | output |
@@ -20,6 +21,7 @@
 pub mod benchmark_table;
 pub mod benchmarks;
 pub mod capacity;
+pub mod cost;
 pub mod diagrams;
 pub mod error;
 pub mod grid;

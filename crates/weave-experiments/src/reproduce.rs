@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::cost::{Estimate, RunCosts};
 use crate::error::{ExperimentError, Result};
-use crate::grid::runs_of;
+use crate::grid::{runs_of, RunSpec};
 use crate::report::{cell, write_csv, write_readme, Section};
 use crate::runner::{RunCounts, RunResult, Runner};
 use crate::spec::{load_dir, ExperimentKind, ExperimentSpec};
@@ -142,7 +143,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
 }
 
 /// How far the runs of one experiment are: what `weave reproduce --status` prints.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ExperimentStatus {
     pub name: String,
     /// Distinct runs of the experiment (runs it shares with another are counted in both; the
@@ -152,12 +153,15 @@ pub struct ExperimentStatus {
     pub finished: usize,
     /// Of the unfinished ones, those that run an MPC (the slow ones).
     pub mpc_left: usize,
+    /// Run time the unfinished ones will take, estimated from the finished runs ([`crate::cost`]).
+    pub left: Estimate,
 }
 
 /// Where the reproduction into `o.out` stands, per experiment that `o` selects; makes and
 /// writes nothing (and takes no lock: it only reads).
 pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
-    let runner = Runner { root: o.out.clone(), jobs: 1, progress: false, predictor: o.predictor.clone() };
+    let runner = reader(o);
+    let costs = costs(o, &runner)?;
     selected(o)?
         .iter()
         .map(|e| {
@@ -169,6 +173,8 @@ pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
                     runs: 1,
                     finished: usize::from(ready),
                     mpc_left: 0,
+                    // Drawing the dataset and evaluating take seconds.
+                    left: Estimate::default(),
                 });
             }
             let mut runs = runs_of(e);
@@ -180,9 +186,33 @@ pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
                 runs: runs.len(),
                 finished: runs.len() - left.len(),
                 mpc_left: left.iter().filter(|r| r.benchmark.uses_mpc()).count(),
+                left: costs.estimate(left.iter().copied()),
             })
         })
         .collect()
+}
+
+/// The run time left for everything `o` selects, each unfinished run counted once however many
+/// experiments share it (the hour's table and its diagrams); with `o.jobs` runs at once the
+/// wall time is about a `jobs`-th of it.
+pub fn time_left(o: &ReproduceOptions) -> Result<Estimate> {
+    let runner = reader(o);
+    let costs = costs(o, &runner)?;
+    let left: Vec<RunSpec> = selected(o)?.iter().flat_map(runs_of).filter(|r| !runner.is_finished(r)).collect();
+    Ok(costs.estimate(&left))
+}
+
+/// A runner that only reads the output folder.
+fn reader(o: &ReproduceOptions) -> Runner {
+    Runner { root: o.out.clone(), jobs: 1, progress: false, predictor: o.predictor.clone() }
+}
+
+/// The costs of the finished runs of every experiment of the folder, whatever `o.only` says:
+/// a run of one experiment prices the same kind of run in another.
+fn costs(o: &ReproduceOptions, runner: &Runner) -> Result<RunCosts> {
+    let every = selected(&ReproduceOptions { only: None, ..o.clone() })?;
+    let runs: Vec<RunSpec> = every.iter().flat_map(runs_of).collect();
+    Ok(RunCosts::from_finished(runner, &runs))
 }
 
 /// Whether experiment `e` has everything its tables need: all its runs, or for the predictor

@@ -232,6 +232,10 @@ fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
             .collect::<Vec<_>>()
     };
     assert!(status(&o).iter().all(|&(_, finished, runs)| finished == 0 && runs > 0), "{:?}", status(&o));
+    // Nothing is finished, so nothing can price the runs left.
+    let all = ReproduceOptions { only: None, ..o.clone() };
+    let before = weave_experiments::reproduce::time_left(&all).unwrap();
+    assert!(before.run_s == 0.0 && before.unestimated > 0, "{before:?}");
     // Another reproduction holds the folder's lock.
     let held = std::fs::File::create(out.join(weave_experiments::reproduce::LOCK_FILE)).unwrap();
     held.try_lock().unwrap();
@@ -249,6 +253,15 @@ fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
             _ => {}
         }
     }
+    // The benchmark table's runs price the capacity's (same scenario, benchmarks and rates);
+    // shared runs count once in the total.
+    let per: Vec<_> = weave_experiments::reproduce::status(&all).unwrap();
+    let capacity = per.iter().find(|e| e.name == "capacity").unwrap();
+    assert!(capacity.left.run_s > 0.0 && capacity.left.unestimated == 0, "{:?}", capacity.left);
+    assert_eq!(per.iter().find(|e| e.name == "benchmark").unwrap().left.run_s, 0.0);
+    let after = weave_experiments::reproduce::time_left(&all).unwrap();
+    let summed: f64 = per.iter().map(|e| e.left.run_s).sum();
+    assert!(after.run_s >= capacity.left.run_s && after.run_s <= summed + 1e-9, "{after:?} against {summed}");
     let _ = std::fs::remove_dir_all(&root);
 }
 
