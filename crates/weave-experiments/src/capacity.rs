@@ -17,6 +17,7 @@ use crate::error::{ExperimentError, Result};
 use crate::plot::{self, Chart, Mark, Series};
 use crate::report::{cell, column, read_csv, text_column, write_csv, Section};
 use crate::runner::RunResult;
+use crate::setup::Overrides;
 use crate::spec::ExperimentSpec;
 use crate::stats::mean_sd;
 
@@ -46,7 +47,9 @@ impl Curve {
     }
 }
 
-fn curve(results: &[RunResult], b: Benchmark, p: f64, cells: Option<u16>, levels: &[f64]) -> Curve {
+/// E(q) of `b` at rate `p`; with `setting`, only the runs with those overrides (cells per lane and
+/// upper-level period, the sensitivity experiment's).
+fn curve(results: &[RunResult], b: Benchmark, p: f64, setting: Option<&Overrides>, levels: &[f64]) -> Curve {
     let levels = levels
         .iter()
         .map(|&q| {
@@ -56,7 +59,10 @@ fn curve(results: &[RunResult], b: Benchmark, p: f64, cells: Option<u16>, levels
                     r.spec.benchmark == b
                         && (r.spec.penetration - p).abs() < 1e-9
                         && r.spec.overrides.demand_veh_h == Some(q)
-                        && (cells.is_none() || r.spec.overrides.cells_per_lane == cells)
+                        && setting.is_none_or(|o| {
+                            r.spec.overrides.cells_per_lane == o.cells_per_lane
+                                && r.spec.overrides.upper_period_s == o.upper_period_s
+                        })
                 })
                 .collect();
             let (fm, fs) =
@@ -65,7 +71,7 @@ fn curve(results: &[RunResult], b: Benchmark, p: f64, cells: Option<u16>, levels
             (q, fm, fs, qm, rs.len())
         })
         .collect();
-    Curve { benchmark: b, penetration: p, cells_per_lane: cells, levels }
+    Curve { benchmark: b, penetration: p, cells_per_lane: setting.and_then(|o| o.cells_per_lane), levels }
 }
 
 pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<Section> {
@@ -150,11 +156,26 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
         &rows,
     )?;
     plot::draw(&capacity_chart(&cap_csv)?, &dir.join("capacity"))?;
-    plot::draw(&curves_chart(&curves_csv)?, &dir.join("capacity_curves"))?;
-    let mut files = Vec::new();
-    for stem in ["capacity", "capacity_curves"] {
-        for ext in ["csv", "png", "svg"] {
+    let mut files: Vec<PathBuf> = ["capacity.csv", "capacity.png", "capacity.svg", "capacity_curves.csv"]
+        .iter()
+        .map(|f| PathBuf::from(&e.name).join(f))
+        .collect();
+    // One chart of E(q) per penetration rate, with the baseline in each: 26 curves in one
+    // chart cannot be told apart.
+    for &p in &e.grid.penetrations {
+        let stem = format!("capacity_curves_p{:03.0}", 100.0 * p);
+        plot::draw(&curves_chart(&curves_csv, baseline, p)?, &dir.join(&stem))?;
+        for ext in ["png", "svg"] {
             files.push(PathBuf::from(&e.name).join(format!("{stem}.{ext}")));
+        }
+    }
+    // Outputs of earlier versions drew every curve into one chart; drop it so that no stale
+    // figure stays beside the new ones.
+    for ext in ["png", "svg"] {
+        let old = dir.join(format!("capacity_curves.{ext}"));
+        match std::fs::remove_file(&old) {
+            Err(x) if x.kind() != std::io::ErrorKind::NotFound => return Err(ExperimentError::io(&old, x)),
+            _ => {}
         }
     }
     Ok(Section::new(e, md, files))
@@ -188,33 +209,27 @@ fn capacity_chart(csv: &Path) -> Result<Chart> {
     })
 }
 
-fn curves_chart(csv: &Path) -> Result<Chart> {
+/// E(q) of every benchmark at penetration rate `p`, and of `baseline` at 0 %, from the curves CSV.
+fn curves_chart(csv: &Path, baseline: Benchmark, p: f64) -> Result<Chart> {
     let (h, rows) = read_csv(csv)?;
     let names = text_column(&h, &rows, "benchmark");
-    let p = column(&h, &rows, "penetration");
+    let pen = column(&h, &rows, "penetration");
     let q = column(&h, &rows, "demand_veh_h");
     let f = column(&h, &rows, "exit_flow_mean");
-    let mut keys: Vec<(String, f64)> = Vec::new();
-    for i in 0..rows.len() {
-        if f[i].is_finite() && !keys.iter().any(|k| k.0 == names[i] && k.1 == p[i]) {
-            keys.push((names[i].clone(), p[i]));
+    let mut series = Vec::new();
+    for b in Benchmark::ALL {
+        let at = if b == baseline { 0.0 } else { p };
+        let points: Vec<(f64, f64)> = (0..rows.len())
+            .filter(|&i| names[i] == b.name() && (pen[i] - at).abs() < 1e-9 && f[i].is_finite())
+            .map(|i| (q[i], f[i]))
+            .collect();
+        if !points.is_empty() {
+            let mark = if b == baseline { Mark::Dashed } else { Mark::LinePoints };
+            series.push(Series { label: format!("{} {:.0} %", b.label(), 100.0 * at), points, mark, colour: b.rank() });
         }
     }
-    let series = keys
-        .iter()
-        .enumerate()
-        .map(|(j, (n, pen))| {
-            let b = Benchmark::parse(n).ok();
-            Series {
-                label: format!("{} {:.0} %", b.map(|b| b.label()).unwrap_or(n), 100.0 * pen),
-                points: (0..rows.len()).filter(|&i| &names[i] == n && p[i] == *pen).map(|i| (q[i], f[i])).collect(),
-                mark: Mark::LinePoints,
-                colour: j,
-            }
-        })
-        .collect();
     Ok(Chart {
-        title: "Exit flow against constant demand".into(),
+        title: format!("Exit flow against constant demand, {:.0} % CAVs", 100.0 * p),
         x_label: "total demand [veh/h]".into(),
         y_label: "exit flow [veh/(lane h)]".into(),
         series,
@@ -222,62 +237,112 @@ fn curves_chart(csv: &Path) -> Result<Chart> {
     })
 }
 
-/// The sensitivity experiment: capacity of `sensitivity.benchmark` per cell count and per
-/// upper-level period at each penetration rate.
+/// The sensitivity experiment: capacity of `sensitivity.benchmark` per cell count (at the
+/// shipped policy's period) and per upper-level period (at its cell count) at each penetration
+/// rate, each setting with the policy trained for it.
 pub fn write_sensitivity(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<Section> {
     let dir = root.join(&e.name);
     std::fs::create_dir_all(&dir).map_err(|x| ExperimentError::io(&dir, x))?;
     let s = &e.sensitivity;
     let b = Benchmark::parse(&s.benchmark).expect("validated");
-    let mut rows = Vec::new();
     let mut md = String::new();
-    let trained = crate::setup::shipped_policy_setting(b.controller());
+    let shipped = crate::setup::shipped_policy_setting(b.controller());
     if let Some(why) = b.not_built() {
         let _ = writeln!(md, "{b}: not built ({why}); the table fills in when it lands.\n");
-    } else if let Some((c, t)) = trained {
+    } else if let Some((c, t)) = shipped {
         let _ = writeln!(
             md,
-            "{b}'s shipped policy was trained for {c} cells per lane and a {t} s upper-level period: \
-             only that setting runs; the others need a policy trained for them (`weave train upper \
-             --env-config`), shown as \"no policy\".\n"
+            "Each setting runs {b} with the policy trained for it: the shipped one ({c} cells per \
+             lane, {t} s) or one in `models/{}/settings/` (`weave train upper --env-config`, \
+             training/README.md). A setting without a policy shows as \"no policy\". Capacity as in \
+             the capacity experiment, over demand levels {:?} veh/h, seeds {:?}.\n",
+            b.controller(),
+            e.capacity.demand_veh_h,
+            e.grid.seeds
         );
     }
     let missing = if b.not_built().is_some() { "not built" } else { "no policy" };
-    md.push_str("| setting | value | penetration | capacity veh/(lane h) |\n|---|---|---|---|\n");
-    let capacity_at = |c: u16, p: f64| {
-        let fits = b.not_built().is_none() && trained.map(|s| s.0) == Some(c);
-        if fits {
-            curve(results, b, p, Some(c), &e.capacity.demand_veh_h).capacity().map(|x| x.0)
-        } else {
-            None
-        }
+    let settings = crate::grid::sensitivity_settings(e);
+    let capacity_at = |c: u16, t: f64, p: f64| {
+        let o = crate::grid::setting_overrides(b, c, t)?;
+        curve(results, b, p, Some(&o), &e.capacity.demand_veh_h).capacity().map(|x| x.0)
     };
-    let shown = |cap: Option<f64>| cap.map(|x| format!("{x:.0}")).unwrap_or(missing.into());
+    let mut rows = Vec::new();
+    md.push_str("| setting | value | penetration | capacity veh/(lane h) |\n|---|---|---|---|\n");
     for &p in &e.grid.penetrations {
-        for &c in &s.cells_per_lane {
-            let cap = capacity_at(c, p);
-            rows.push(vec![
-                "cells_per_lane".into(),
-                c.to_string(),
-                format!("{p}"),
-                cap.map(cell).unwrap_or(missing.into()),
-            ]);
-            let _ = writeln!(md, "| cells per lane | {c} | {:.0} % | {} |", 100.0 * p, shown(cap));
+        // Each cell count at the shipped period, then each period at the shipped cell count.
+        let by_cells = settings.iter().filter(|x| shipped.is_some_and(|s0| (x.1 - s0.1).abs() < 1e-9));
+        let by_period = settings.iter().filter(|x| shipped.is_some_and(|s0| x.0 == s0.0));
+        for (kind, &(c, t)) in by_cells.map(|x| ("cells_per_lane", x)).chain(by_period.map(|x| ("upper_period_s", x))) {
+            let cap = capacity_at(c, t, p);
+            let value = if kind == "cells_per_lane" { c.to_string() } else { format!("{t}") };
+            rows.push(vec![kind.into(), value.clone(), format!("{p}"), cap.map(cell).unwrap_or(missing.into())]);
+            let (label, unit) =
+                if kind == "cells_per_lane" { ("cells per lane", "") } else { ("upper-level period", " s") };
+            let shown = cap.map(|x| format!("{x:.0}")).unwrap_or(missing.into());
+            let _ = writeln!(md, "| {label} | {value}{unit} | {:.0} % | {shown} |", 100.0 * p);
         }
-        for &t in &s.upper_period_s {
-            // The runs of the trained period are those of the trained cell count.
-            let cap = trained.filter(|s| (s.1 - t).abs() < 1e-9).and_then(|s| capacity_at(s.0, p));
-            rows.push(vec![
-                "upper_period_s".into(),
-                format!("{t}"),
-                format!("{p}"),
-                cap.map(cell).unwrap_or(missing.into()),
-            ]);
-            let _ = writeln!(md, "| upper-level period | {t} s | {:.0} % | {} |", 100.0 * p, shown(cap));
+    }
+    if b.not_built().is_none() && shipped.is_none() {
+        for &p in &e.grid.penetrations {
+            for &c in &s.cells_per_lane {
+                rows.push(vec!["cells_per_lane".into(), c.to_string(), format!("{p}"), missing.into()]);
+            }
+            for &t in &s.upper_period_s {
+                rows.push(vec!["upper_period_s".into(), format!("{t}"), format!("{p}"), missing.into()]);
+            }
         }
     }
     let csv_path = dir.join("sensitivity.csv");
     write_csv(&csv_path, &["setting", "value", "penetration", "capacity"], &rows)?;
-    let files = vec![PathBuf::from(&e.name).join("sensitivity.csv")];
+    let mut files = vec![PathBuf::from(&e.name).join("sensitivity.csv")];
+    for (kind, stem) in [("cells_per_lane", "sensitivity_cells"), ("upper_period_s", "sensitivity_period")] {
+        plot::draw(&sensitivity_chart(&csv_path, kind, b)?, &dir.join(stem))?;
+        for ext in ["png", "svg"] {
+            files.push(PathBuf::from(&e.name).join(format!("{stem}.{ext}")));
+        }
+    }
     Ok(Section::new(e, md, files))
+}
+
+/// Capacity against the cell count, or against the upper-level decision frequency (1 / period,
+/// as the paper draws it), one line per penetration rate, from the sensitivity CSV.
+fn sensitivity_chart(csv: &Path, kind: &str, b: Benchmark) -> Result<Chart> {
+    let (h, rows) = read_csv(csv)?;
+    let kinds = text_column(&h, &rows, "setting");
+    let value = column(&h, &rows, "value");
+    let pen = column(&h, &rows, "penetration");
+    let cap = column(&h, &rows, "capacity");
+    let mut rates: Vec<f64> = Vec::new();
+    for i in 0..rows.len() {
+        if kinds[i] == kind && !rates.iter().any(|&r| (r - pen[i]).abs() < 1e-9) {
+            rates.push(pen[i]);
+        }
+    }
+    let x = |v: f64| if kind == "upper_period_s" { 1.0 / v } else { v };
+    let series = rates
+        .iter()
+        .enumerate()
+        .map(|(j, &r)| Series {
+            label: format!("{:.0} % CAVs", 100.0 * r),
+            points: (0..rows.len())
+                .filter(|&i| kinds[i] == kind && (pen[i] - r).abs() < 1e-9 && cap[i].is_finite())
+                .map(|i| (x(value[i]), cap[i]))
+                .collect(),
+            mark: Mark::LinePoints,
+            colour: j,
+        })
+        .collect();
+    let (what, x_label) = if kind == "upper_period_s" {
+        ("upper-level decision frequency", "upper-level decision frequency [Hz]")
+    } else {
+        ("cell count", "cells per lane")
+    };
+    Ok(Chart {
+        title: format!("{} capacity by {what}", b.label()),
+        x_label: x_label.into(),
+        y_label: "capacity [veh/(lane h)]".into(),
+        series,
+        from_origin: false,
+    })
 }

@@ -149,8 +149,20 @@ impl Runner {
         };
         let name = r.benchmark.controller();
         let (mut controller, spec) = if setup::BILEVEL_CONTROLLERS.contains(&name) {
-            // The shipped policy with the lower level it was trained on.
-            setup::bilevel(name, Some(r.settings.mpc.solver), predictor, spec, None)?
+            // The policy trained for the run's setting (the shipped one unless the run names
+            // another), with the lower level it was trained on.
+            let policy = match (r.overrides.cells_per_lane, r.overrides.upper_period_s) {
+                (None, None) => None,
+                (c, t) => {
+                    let shipped = setup::shipped_policy_setting(name);
+                    let c = c.or(shipped.map(|s| s.0)).unwrap_or(spec.road.cells_per_lane);
+                    let t = t.or(shipped.map(|s| s.1)).unwrap_or(1.0);
+                    Some(setup::policy_for_setting(name, c, t).ok_or_else(|| {
+                        fail(format!("no policy of {name} was trained for {c} cells per lane and a {t} s period"))
+                    })?)
+                }
+            };
+            setup::bilevel(name, Some(r.settings.mpc.solver), predictor, spec, policy.as_deref())?
         } else {
             (setup::controller(name, &r.settings, predictor, &spec)?, spec)
         };

@@ -36,6 +36,10 @@ pub struct Overrides {
     pub demand_veh_h: Option<f64>,
     /// Cells per lane of the weaving zone.
     pub cells_per_lane: Option<u16>,
+    /// The upper-level period [s] of a run with a trained upper level: with `cells_per_lane`
+    /// it picks the policy trained for that setting ([`policy_for_setting`]). Not a scenario
+    /// field; `None` is the shipped policy's period.
+    pub upper_period_s: Option<f64>,
 }
 
 /// `spec` with `o` applied and validated.
@@ -118,10 +122,49 @@ pub fn shipped_policy_dir(name: &str) -> std::path::PathBuf {
 /// The setting a shipped policy was trained for: its cells per lane and its upper-level period
 /// [s] (from its card), or None when `models/<name>` holds no readable card.
 pub fn shipped_policy_setting(name: &str) -> Option<(u16, f64)> {
-    let text = std::fs::read(shipped_policy_dir(name).join(weave_rl::store::CARD)).ok()?;
+    policy_setting(&shipped_policy_dir(name), name)
+}
+
+/// The setting of the policy in `dir` (cells per lane, upper-level period [s]), when its card
+/// is readable and is a policy of controller `name`.
+fn policy_setting(dir: &Path, name: &str) -> Option<(u16, f64)> {
+    let text = std::fs::read(dir.join(weave_rl::store::CARD)).ok()?;
     let card: weave_rl::PolicyCard = serde_json::from_slice(&text).ok()?;
+    if card.controller != name {
+        return None;
+    }
     let env: weave_env::EnvConfig = serde_json::from_value(card.env).ok()?;
     Some((env.cells_per_lane, env.upper.period_s))
+}
+
+/// The folder that holds the policies of controller `name` trained for other settings than the
+/// shipped one (`models/<name>/settings/<setting>/`, for the sensitivity experiment).
+pub fn setting_policies_dir(name: &str) -> std::path::PathBuf {
+    shipped_policy_dir(name).join(SETTINGS)
+}
+
+const SETTINGS: &str = "settings";
+
+/// The folder of the policy of `name` trained for `cells` cells per lane and an upper-level
+/// period of `period_s` [s]: the shipped policy when it has that setting, else the first folder
+/// (in name order) below [`setting_policies_dir`] whose card says so; None when none has.
+pub fn policy_for_setting(name: &str, cells: u16, period_s: f64) -> Option<std::path::PathBuf> {
+    find_policy(&shipped_policy_dir(name), name, cells, period_s)
+}
+
+/// [`policy_for_setting`] with the shipped policy in `shipped`.
+fn find_policy(shipped: &Path, name: &str, cells: u16, period_s: f64) -> Option<std::path::PathBuf> {
+    let fits = |s: (u16, f64)| s.0 == cells && (s.1 - period_s).abs() < 1e-9;
+    if policy_setting(shipped, name).is_some_and(fits) {
+        return Some(shipped.to_path_buf());
+    }
+    let mut dirs: Vec<std::path::PathBuf> = std::fs::read_dir(shipped.join(SETTINGS))
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|d| d.is_dir())
+        .collect();
+    dirs.sort();
+    dirs.into_iter().find(|d| policy_setting(d, name).is_some_and(fits))
 }
 
 /// The controller `name` with a trained upper level (`bilevel-g`, `bilevel-l` over the MPC,
@@ -179,4 +222,39 @@ pub fn bilevel(
     let c = weave_control::BiLevelController::new(name, lower, env.upper, Some(Box::new(policy)))
         .map_err(|e| err(format!("upper.{}: {}", e.field, e.why)))?;
     Ok((Box::new(c), spec))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A copy of the shipped Bi-Level-G card in `dir` with another controller name, cell count
+    /// and period (only the card is read to find a policy).
+    fn card(dir: &Path, controller: &str, cells: u16, period_s: f64) {
+        let text = std::fs::read(shipped_policy_dir("bilevel-g").join(weave_rl::store::CARD)).unwrap();
+        let mut v: serde_json::Value = serde_json::from_slice(&text).unwrap();
+        v["controller"] = controller.into();
+        v["env"]["cells_per_lane"] = cells.into();
+        v["env"]["upper"]["period_s"] = period_s.into();
+        std::fs::create_dir_all(dir).unwrap();
+        std::fs::write(dir.join(weave_rl::store::CARD), serde_json::to_vec(&v).unwrap()).unwrap();
+    }
+
+    #[test]
+    fn the_policy_of_a_setting_is_the_shipped_one_or_the_settings_folder_that_fits() {
+        let root = std::env::temp_dir().join(format!("weave-setup-policies-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        card(&root, "bilevel-g", 20, 1.0);
+        card(&root.join("settings/c5-t1"), "bilevel-g", 5, 1.0);
+        card(&root.join("settings/c20-t0.2"), "bilevel-g", 20, 0.2);
+        // A card of another controller is never taken, even with the setting asked for.
+        card(&root.join("settings/a-other"), "bilevel-l", 40, 1.0);
+        let find = |c, t| find_policy(&root, "bilevel-g", c, t);
+        assert_eq!(find(20, 1.0), Some(root.clone()));
+        assert_eq!(find(5, 1.0), Some(root.join("settings/c5-t1")));
+        assert_eq!(find(20, 0.2), Some(root.join("settings/c20-t0.2")));
+        assert_eq!(find(40, 1.0), None);
+        assert_eq!(find(5, 2.0), None);
+        let _ = std::fs::remove_dir_all(&root);
+    }
 }

@@ -85,14 +85,25 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
     let out = o.out.clone();
     let first = reproduce(&o).expect("the reproduction runs");
     // HDM at 0 % and HLC-L, MPC at 50 %, two seeds: 6 runs for the table and the diagrams (shared),
-    // 12 for the capacity. Bi-Level-G, where its policy is shipped, adds 2 + 4 and the 4 of the
-    // sensitivity's 20 cells per lane (its policy's setting; 5 cells has no policy).
+    // 12 for the capacity. Bi-Level-G, where its policy is shipped, adds 2 + 4, and 4 (two
+    // demand levels, two seeds) for each sensitivity setting with a policy trained for it.
     let bilevel_built = Benchmark::BiLevelG.not_built().is_none();
-    let expected_runs = if bilevel_built { 28 } else { 18 };
+    let spec = ExperimentSpec::from_file(&o.experiments.join("sensitivity.toml")).unwrap();
+    let settings = weave_experiments::grid::sensitivity_settings(&spec);
+    let with_policy = settings
+        .iter()
+        .filter(|s| weave_experiments::grid::setting_overrides(Benchmark::BiLevelG, s.0, s.1).is_some())
+        .count();
+    if bilevel_built {
+        // The shipped setting (20 cells per lane, 1 s) and four others (5 cells; 0.2, 0.4, 2 s).
+        assert_eq!(settings.len(), 5, "{settings:?}");
+        assert!(with_policy >= 1, "the shipped policy's setting runs");
+    }
+    let expected_runs = if bilevel_built { 24 + 4 * with_policy } else { 18 };
     assert_eq!(first.counts.made, expected_runs, "{:?}", first.counts);
     assert_eq!(first.sections.len(), 5);
     for s in &first.sections {
-        assert!(!s.files.is_empty() || s.name == "sensitivity", "{} wrote nothing", s.name);
+        assert!(!s.files.is_empty(), "{} wrote nothing", s.name);
         for f in &s.files {
             let len = std::fs::metadata(out.join(f)).map(|m| m.len()).unwrap_or(0);
             assert!(len > 0, "{} is missing or empty", f.display());
@@ -103,14 +114,17 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
         "diagrams/queuing_p050.svg",
         "capacity/capacity.png",
         "predictor/predictor_rmse_x.png",
+        "capacity/capacity_curves_p050.png",
+        "sensitivity/sensitivity_cells.png",
+        "sensitivity/sensitivity_period.svg",
     ] {
         assert!(first.sections.iter().any(|s| s.files.iter().any(|f| f == Path::new(name))), "{name} not listed");
     }
     let readme = std::fs::read_to_string(&first.readme).unwrap();
-    if bilevel_built {
-        assert!(readme.contains("no policy"), "the report does not say which settings have no policy");
-    } else {
+    if !bilevel_built {
         assert!(readme.contains("not built"), "the report does not say what is not built");
+    } else if with_policy < settings.len() {
+        assert!(readme.contains("no policy"), "the report does not say which settings have no policy");
     }
     assert!(readme.contains("ordering"));
 
@@ -170,6 +184,17 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
             })
             .fold(f64::NEG_INFINITY, f64::max);
         assert!((cap[i] - best).abs() <= 1e-9 * best, "{b}: capacity {} against {best}", cap[i]);
+    }
+
+    // The sensitivity's shipped setting (its own runs, with the cell count named) gives the
+    // capacity experiment's Bi-Level-G capacity: the same simulations, bit for bit.
+    if bilevel_built {
+        let (sh, srows) = read_csv(&out.join("sensitivity/sensitivity.csv")).unwrap();
+        let (kind, value, sc) =
+            (text_column(&sh, &srows, "setting"), text_column(&sh, &srows, "value"), column(&sh, &srows, "capacity"));
+        let i = (0..srows.len()).find(|&i| kind[i] == "cells_per_lane" && value[i] == "20").expect("20 cells row");
+        let j = (0..crows.len()).find(|&j| cb[j] == "bi-level-g").expect("bi-level-g row");
+        assert_eq!(sc[i], cap[j], "sensitivity at the shipped setting against the capacity table");
     }
 
     // A second call makes nothing again and writes the same table.

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Train (or resume) the six Bi-Level-G policies of the sensitivity experiment, two at a time, one
+# core each. Each writes training/sensitivity/<setting>/ with a checkpoint per episode; run this
+# again to resume. Usage (from the repository root, after `cargo build --release`):
+#   nohup nice -n 10 training/sensitivity/run.sh > /tmp/sensitivity-train.log 2>&1 &
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+# The slowest first (the 0.2 s period makes five times the upper-level steps).
+printf '%s\n' c20-t0.2 c40-t1 c20-t0.4 c5-t1 c10-t1 c20-t2 |
+  xargs -P 2 -I{} sh -c 'RAYON_NUM_THREADS=1 ./target/release/weave train upper --controller bilevel-g \
+    --env-config training/sensitivity/{}.toml --out training/sensitivity/{} --quiet \
+    > training/sensitivity/{}.log 2>&1 && echo "{} done" || echo "{} FAILED (training/sensitivity/{}.log)"'
