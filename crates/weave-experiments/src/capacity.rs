@@ -262,36 +262,56 @@ pub fn write_sensitivity(e: &ExperimentSpec, results: &[RunResult], root: &Path)
         );
     }
     let missing = if b.not_built().is_some() { "not built" } else { "no policy" };
-    let settings = crate::grid::sensitivity_settings(e);
     let capacity_at = |c: u16, t: f64, p: f64| {
         let o = crate::grid::setting_overrides(b, c, t)?;
         curve(results, b, p, Some(&o), &e.capacity.demand_veh_h).capacity().map(|x| x.0)
     };
+    // Without a shipped policy nothing runs; the environment's defaults fill the other axis.
+    let (c0, t0) = shipped.unwrap_or_else(|| {
+        let d = weave_env::EnvConfig::default();
+        (d.cells_per_lane, d.upper.period_s)
+    });
+    let mut cells = s.cells_per_lane.clone();
+    cells.sort_unstable();
+    let mut periods = s.upper_period_s.clone();
+    // From the slowest decisions to the fastest, as the paper's frequencies rise.
+    periods.sort_by(|a, b| b.total_cmp(a));
+    let axes: [(&str, Vec<(u16, f64)>); 2] = [
+        ("cells_per_lane", cells.iter().map(|&c| (c, t0)).collect()),
+        ("upper_period_s", periods.iter().map(|&t| (c0, t)).collect()),
+    ];
     let mut rows = Vec::new();
-    md.push_str("| setting | value | penetration | capacity veh/(lane h) |\n|---|---|---|---|\n");
-    for &p in &e.grid.penetrations {
-        // Each cell count at the shipped period, then each period at the shipped cell count.
-        let by_cells = settings.iter().filter(|x| shipped.is_some_and(|s0| (x.1 - s0.1).abs() < 1e-9));
-        let by_period = settings.iter().filter(|x| shipped.is_some_and(|s0| x.0 == s0.0));
-        for (kind, &(c, t)) in by_cells.map(|x| ("cells_per_lane", x)).chain(by_period.map(|x| ("upper_period_s", x))) {
-            let cap = capacity_at(c, t, p);
-            let value = if kind == "cells_per_lane" { c.to_string() } else { format!("{t}") };
-            rows.push(vec![kind.into(), value.clone(), format!("{p}"), cap.map(cell).unwrap_or(missing.into())]);
-            let (label, unit) =
-                if kind == "cells_per_lane" { ("cells per lane", "") } else { ("upper-level period", " s") };
-            let shown = cap.map(|x| format!("{x:.0}")).unwrap_or(missing.into());
-            let _ = writeln!(md, "| {label} | {value}{unit} | {:.0} % | {shown} |", 100.0 * p);
-        }
-    }
-    if b.not_built().is_none() && shipped.is_none() {
+    for (kind, settings) in &axes {
+        let (head, what) = if *kind == "cells_per_lane" {
+            (format!("Capacity veh/(lane h) by cells per lane (period {t0} s):"), "cells per lane")
+        } else {
+            (format!("Capacity veh/(lane h) by upper-level period ({c0} cells per lane):"), "period (frequency)")
+        };
+        let _ = write!(md, "{head}\n\n| {what} |");
         for &p in &e.grid.penetrations {
-            for &c in &s.cells_per_lane {
-                rows.push(vec!["cells_per_lane".into(), c.to_string(), format!("{p}"), missing.into()]);
-            }
-            for &t in &s.upper_period_s {
-                rows.push(vec!["upper_period_s".into(), format!("{t}"), format!("{p}"), missing.into()]);
-            }
+            let _ = write!(md, " {:.0} % |", 100.0 * p);
         }
+        md.push_str(&format!("\n|---|{}\n", "---|".repeat(e.grid.penetrations.len())));
+        for &(c, t) in settings {
+            let value = if *kind == "cells_per_lane" { c.to_string() } else { format!("{t}") };
+            if *kind == "cells_per_lane" {
+                let _ = write!(md, "| {c} |");
+            } else {
+                let _ = write!(md, "| {t} s ({} Hz) |", 1.0 / t);
+            }
+            for &p in &e.grid.penetrations {
+                let cap = capacity_at(c, t, p);
+                rows.push(vec![
+                    kind.to_string(),
+                    value.clone(),
+                    format!("{p}"),
+                    cap.map(cell).unwrap_or(missing.into()),
+                ]);
+                let _ = write!(md, " {} |", cap.map(|x| format!("{x:.0}")).unwrap_or(missing.into()));
+            }
+            md.push('\n');
+        }
+        md.push('\n');
     }
     let csv_path = dir.join("sensitivity.csv");
     write_csv(&csv_path, &["setting", "value", "penetration", "capacity"], &rows)?;
