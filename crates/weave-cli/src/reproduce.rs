@@ -60,6 +60,15 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
                 priced(&e.left)
             );
         }
+        let (spent, done) = weave_experiments::reproduce::time_spent(&o)?;
+        if done > 0 {
+            println!(
+                "the {done} finished runs took {} of run time by their own wall time, about {} of wall time at {} jobs",
+                hours(spent),
+                hours(spent / o.jobs as f64),
+                o.jobs
+            );
+        }
         let left = weave_experiments::reproduce::time_left(&o)?;
         println!(
             "in all, each shared run once: {} of run time left, about {} of wall time at {} jobs{} \

@@ -45,6 +45,8 @@ fn median(xs: &mut [f64]) -> f64 {
 pub struct RunCosts {
     by_kind: HashMap<String, f64>,
     by_rate: HashMap<String, f64>,
+    /// Wall time of each finished run, by key.
+    by_key: HashMap<String, f64>,
 }
 
 /// The estimate for a set of unfinished runs.
@@ -62,10 +64,10 @@ impl RunCosts {
     pub fn from_finished(runner: &Runner, runs: &[RunSpec]) -> Self {
         let mut kinds: HashMap<String, Vec<f64>> = HashMap::new();
         let mut rates: HashMap<String, Vec<f64>> = HashMap::new();
-        let mut seen = std::collections::HashSet::new();
+        let mut by_key = HashMap::new();
         for r in runs {
             let key = r.key();
-            if !seen.insert(key.clone()) || !runner.is_finished(r) {
+            if by_key.contains_key(&key) || !runner.is_finished(r) {
                 continue;
             }
             let Ok(text) = std::fs::read_to_string(runner.run_dir(r).join("timings.json")) else { continue };
@@ -73,15 +75,30 @@ impl RunCosts {
             let Some(wall) = v.get("wall_seconds").and_then(serde_json::Value::as_f64) else { continue };
             kinds.entry(kind(&key)).or_default().push(wall);
             rates.entry(rate(&key).to_string()).or_default().push(wall);
+            by_key.insert(key, wall);
         }
         let med = |m: HashMap<String, Vec<f64>>| m.into_iter().map(|(k, mut v)| (k, median(&mut v))).collect();
-        RunCosts { by_kind: med(kinds), by_rate: med(rates) }
+        RunCosts { by_kind: med(kinds), by_rate: med(rates), by_key }
     }
 
     /// Estimated run time of one run [s], if any finished run can price it.
     pub fn of(&self, r: &RunSpec) -> Option<f64> {
         let key = r.key();
         self.by_kind.get(&kind(&key)).or_else(|| self.by_rate.get(rate(&key))).copied()
+    }
+
+    /// The run time the finished runs among `runs` took, by their own `wall_seconds` (each key
+    /// once) [s], and how many finished runs that is. It includes whatever slowed a run down
+    /// (pauses, other work on the machine): what the reproduction cost, not what it needs.
+    pub fn spent<'a>(&self, runs: impl IntoIterator<Item = &'a RunSpec>) -> (f64, usize) {
+        let mut seen = std::collections::HashSet::new();
+        runs.into_iter()
+            .filter_map(|r| {
+                let key = r.key();
+                let wall = *self.by_key.get(&key)?;
+                seen.insert(key).then_some(wall)
+            })
+            .fold((0.0, 0), |(s, n), w| (s + w, n + 1))
     }
 
     /// The estimate for `runs` (each distinct key counted once).

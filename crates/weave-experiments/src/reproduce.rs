@@ -202,6 +202,15 @@ pub fn time_left(o: &ReproduceOptions) -> Result<Estimate> {
     Ok(costs.estimate(&left))
 }
 
+/// The run time the finished runs of everything `o` selects took, each shared run once, by
+/// their own `wall_seconds`, and how many runs that is.
+pub fn time_spent(o: &ReproduceOptions) -> Result<(f64, usize)> {
+    let runner = reader(o);
+    let costs = costs(o, &runner)?;
+    let runs: Vec<RunSpec> = selected(o)?.iter().flat_map(runs_of).collect();
+    Ok(costs.spent(&runs))
+}
+
 /// A runner that only reads the output folder.
 fn reader(o: &ReproduceOptions) -> Runner {
     Runner { root: o.out.clone(), jobs: 1, progress: false, predictor: o.predictor.clone() }

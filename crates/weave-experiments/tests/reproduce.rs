@@ -261,6 +261,7 @@ fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
     let all = ReproduceOptions { only: None, ..o.clone() };
     let before = weave_experiments::reproduce::time_left(&all).unwrap();
     assert!(before.run_s == 0.0 && before.unestimated > 0, "{before:?}");
+    assert_eq!(weave_experiments::reproduce::time_spent(&all).unwrap(), (0.0, 0));
     // Another reproduction holds the folder's lock.
     let held = std::fs::File::create(out.join(weave_experiments::reproduce::LOCK_FILE)).unwrap();
     held.try_lock().unwrap();
@@ -287,6 +288,11 @@ fn a_second_reproduction_into_a_busy_folder_is_refused_and_writes_nothing() {
     let after = weave_experiments::reproduce::time_left(&all).unwrap();
     let summed: f64 = per.iter().map(|e| e.left.run_s).sum();
     assert!(after.run_s >= capacity.left.run_s && after.run_s <= summed + 1e-9, "{after:?} against {summed}");
+    // What the finished runs took: the benchmark table's runs, once each (the diagrams share them).
+    let benchmark = per.iter().find(|e| e.name == "benchmark").unwrap();
+    let (spent, done) = weave_experiments::reproduce::time_spent(&all).unwrap();
+    assert_eq!(done, benchmark.runs);
+    assert!(spent > 0.0, "{spent}");
     let _ = std::fs::remove_dir_all(&root);
 }
 
