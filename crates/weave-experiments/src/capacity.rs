@@ -1,5 +1,5 @@
-//! Capacity per benchmark and penetration rate, and the sensitivity of one benchmark's capacity
-//! to the cell count and the upper-level period.
+//! Capacity per benchmark and penetration rate (the sensitivity experiment, in
+//! [`crate::sensitivity`], reuses its curves).
 //!
 //! Each run holds one constant total demand q over the whole run. For a benchmark at a
 //! penetration rate, with E(q) the exit flow of the weaving zone averaged over the seeds:
@@ -49,7 +49,7 @@ impl Curve {
 
 /// E(q) of `b` at rate `p`; with `setting`, only the runs with those overrides (cells per lane and
 /// upper-level period, the sensitivity experiment's).
-fn curve(results: &[RunResult], b: Benchmark, p: f64, setting: Option<&Overrides>, levels: &[f64]) -> Curve {
+pub(crate) fn curve(results: &[RunResult], b: Benchmark, p: f64, setting: Option<&Overrides>, levels: &[f64]) -> Curve {
     let levels = levels
         .iter()
         .map(|&q| {
@@ -232,136 +232,6 @@ fn curves_chart(csv: &Path, baseline: Benchmark, p: f64) -> Result<Chart> {
         title: format!("Exit flow against constant demand, {:.0} % CAVs", 100.0 * p),
         x_label: "total demand [veh/h]".into(),
         y_label: "exit flow [veh/(lane h)]".into(),
-        series,
-        from_origin: false,
-    })
-}
-
-/// The sensitivity experiment: capacity of `sensitivity.benchmark` per cell count (at the
-/// shipped policy's period) and per upper-level period (at its cell count) at each penetration
-/// rate, each setting with the policy trained for it.
-pub fn write_sensitivity(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<Section> {
-    let dir = root.join(&e.name);
-    std::fs::create_dir_all(&dir).map_err(|x| ExperimentError::io(&dir, x))?;
-    let s = &e.sensitivity;
-    let b = Benchmark::parse(&s.benchmark).expect("validated");
-    let mut md = String::new();
-    let shipped = crate::setup::shipped_policy_setting(b.controller());
-    if let Some(why) = b.not_built() {
-        let _ = writeln!(md, "{b}: not built ({why}); the table fills in when it lands.\n");
-    } else if let Some((c, t)) = shipped {
-        let _ = writeln!(
-            md,
-            "Each setting runs {b} with the policy trained for it: the shipped one ({c} cells per \
-             lane, {t} s) or one in `models/{}/settings/` (`weave train upper --env-config`, \
-             training/README.md). A setting without a policy shows as \"no policy\". Capacity as in \
-             the capacity experiment, over demand levels {:?} veh/h, seeds {:?}.\n",
-            b.controller(),
-            e.capacity.demand_veh_h,
-            e.grid.seeds
-        );
-    }
-    let missing = if b.not_built().is_some() { "not built" } else { "no policy" };
-    let capacity_at = |c: u16, t: f64, p: f64| {
-        let o = crate::grid::setting_overrides(b, c, t)?;
-        curve(results, b, p, Some(&o), &e.capacity.demand_veh_h).capacity().map(|x| x.0)
-    };
-    // Without a shipped policy nothing runs; the environment's defaults fill the other axis.
-    let (c0, t0) = shipped.unwrap_or_else(|| {
-        let d = weave_env::EnvConfig::default();
-        (d.cells_per_lane, d.upper.period_s)
-    });
-    let mut cells = s.cells_per_lane.clone();
-    cells.sort_unstable();
-    let mut periods = s.upper_period_s.clone();
-    // From the slowest decisions to the fastest, as the paper's frequencies rise.
-    periods.sort_by(|a, b| b.total_cmp(a));
-    let axes: [(&str, Vec<(u16, f64)>); 2] = [
-        ("cells_per_lane", cells.iter().map(|&c| (c, t0)).collect()),
-        ("upper_period_s", periods.iter().map(|&t| (c0, t)).collect()),
-    ];
-    let mut rows = Vec::new();
-    for (kind, settings) in &axes {
-        let (head, what) = if *kind == "cells_per_lane" {
-            (format!("Capacity veh/(lane h) by cells per lane (period {t0} s):"), "cells per lane")
-        } else {
-            (format!("Capacity veh/(lane h) by upper-level period ({c0} cells per lane):"), "period (frequency)")
-        };
-        let _ = write!(md, "{head}\n\n| {what} |");
-        for &p in &e.grid.penetrations {
-            let _ = write!(md, " {:.0} % |", 100.0 * p);
-        }
-        md.push_str(&format!("\n|---|{}\n", "---|".repeat(e.grid.penetrations.len())));
-        for &(c, t) in settings {
-            let value = if *kind == "cells_per_lane" { c.to_string() } else { format!("{t}") };
-            if *kind == "cells_per_lane" {
-                let _ = write!(md, "| {c} |");
-            } else {
-                let _ = write!(md, "| {t} s ({} Hz) |", 1.0 / t);
-            }
-            for &p in &e.grid.penetrations {
-                let cap = capacity_at(c, t, p);
-                rows.push(vec![
-                    kind.to_string(),
-                    value.clone(),
-                    format!("{p}"),
-                    cap.map(cell).unwrap_or(missing.into()),
-                ]);
-                let _ = write!(md, " {} |", cap.map(|x| format!("{x:.0}")).unwrap_or(missing.into()));
-            }
-            md.push('\n');
-        }
-        md.push('\n');
-    }
-    let csv_path = dir.join("sensitivity.csv");
-    write_csv(&csv_path, &["setting", "value", "penetration", "capacity"], &rows)?;
-    let mut files = vec![PathBuf::from(&e.name).join("sensitivity.csv")];
-    for (kind, stem) in [("cells_per_lane", "sensitivity_cells"), ("upper_period_s", "sensitivity_period")] {
-        plot::draw(&sensitivity_chart(&csv_path, kind, b)?, &dir.join(stem))?;
-        for ext in ["png", "svg"] {
-            files.push(PathBuf::from(&e.name).join(format!("{stem}.{ext}")));
-        }
-    }
-    Ok(Section::new(e, md, files))
-}
-
-/// Capacity against the cell count, or against the upper-level decision frequency (1 / period,
-/// as the paper draws it), one line per penetration rate, from the sensitivity CSV.
-fn sensitivity_chart(csv: &Path, kind: &str, b: Benchmark) -> Result<Chart> {
-    let (h, rows) = read_csv(csv)?;
-    let kinds = text_column(&h, &rows, "setting");
-    let value = column(&h, &rows, "value");
-    let pen = column(&h, &rows, "penetration");
-    let cap = column(&h, &rows, "capacity");
-    let mut rates: Vec<f64> = Vec::new();
-    for i in 0..rows.len() {
-        if kinds[i] == kind && !rates.iter().any(|&r| (r - pen[i]).abs() < 1e-9) {
-            rates.push(pen[i]);
-        }
-    }
-    let x = |v: f64| if kind == "upper_period_s" { 1.0 / v } else { v };
-    let series = rates
-        .iter()
-        .enumerate()
-        .map(|(j, &r)| Series {
-            label: format!("{:.0} % CAVs", 100.0 * r),
-            points: (0..rows.len())
-                .filter(|&i| kinds[i] == kind && (pen[i] - r).abs() < 1e-9 && cap[i].is_finite())
-                .map(|i| (x(value[i]), cap[i]))
-                .collect(),
-            mark: Mark::LinePoints,
-            colour: j,
-        })
-        .collect();
-    let (what, x_label) = if kind == "upper_period_s" {
-        ("upper-level decision frequency", "upper-level decision frequency [Hz]")
-    } else {
-        ("cell count", "cells per lane")
-    };
-    Ok(Chart {
-        title: format!("{} capacity by {what}", b.label()),
-        x_label: x_label.into(),
-        y_label: "capacity [veh/(lane h)]".into(),
         series,
         from_origin: false,
     })

@@ -104,8 +104,8 @@ pub fn runs_of(e: &ExperimentSpec) -> Vec<RunSpec> {
             // A policy's action has one block per cell and it learned its period: a setting
             // runs only when a policy was trained for it (the report names the others).
             let b = Benchmark::parse(&e.sensitivity.benchmark).expect("validated");
-            for (c, t) in sensitivity_settings(e) {
-                let Some(o) = setting_overrides(b, c, t) else { continue };
+            for (c, t) in crate::sensitivity::settings(e) {
+                let Some(o) = crate::sensitivity::setting_overrides(b, c, t) else { continue };
                 for &q in &e.capacity.demand_veh_h {
                     for &p in &g.penetrations {
                         add(
@@ -125,33 +125,4 @@ pub fn runs_of(e: &ExperimentSpec) -> Vec<RunSpec> {
         ExperimentKind::PredictorAccuracy => {}
     }
     out
-}
-
-/// The settings (cells per lane, upper-level period [s]) of the sensitivity experiment: each
-/// cell count at the shipped policy's period, then each period at the shipped cell count (the
-/// shipped setting once), as in the paper's two figures. Empty when the benchmark has no shipped
-/// policy.
-pub fn sensitivity_settings(e: &ExperimentSpec) -> Vec<(u16, f64)> {
-    let b = Benchmark::parse(&e.sensitivity.benchmark).expect("validated");
-    let Some((c0, t0)) = crate::setup::shipped_policy_setting(b.controller()) else { return Vec::new() };
-    let mut out: Vec<(u16, f64)> = e.sensitivity.cells_per_lane.iter().map(|&c| (c, t0)).collect();
-    for &t in &e.sensitivity.upper_period_s {
-        if !out.iter().any(|s| s.0 == c0 && (s.1 - t).abs() < 1e-9) {
-            out.push((c0, t));
-        }
-    }
-    out
-}
-
-/// The overrides that select the policy of `b` for setting (`cells`, `period_s`): the cell
-/// count always, the period only where it is not the shipped one's (so the shipped setting's
-/// runs keep their folders); None when no policy was trained for the setting.
-pub fn setting_overrides(b: Benchmark, cells: u16, period_s: f64) -> Option<Overrides> {
-    if b.not_built().is_some() {
-        return None;
-    }
-    crate::setup::policy_for_setting(b.controller(), cells, period_s)?;
-    let t0 = crate::setup::shipped_policy_setting(b.controller()).map(|s| s.1);
-    let period = (t0.is_none_or(|t0| (t0 - period_s).abs() > 1e-9)).then_some(period_s);
-    Some(Overrides { cells_per_lane: Some(cells), upper_period_s: period, ..Default::default() })
 }

@@ -12,7 +12,8 @@
 //! |---|---|---|
 //! | [`benchmark_table`] | `benchmark-table` | speed, exit flow, misses per benchmark and penetration; improvement over HDM; the paper's numbers beside |
 //! | [`diagrams`] | `diagrams` | queuing diagrams (cumulative departures against the virtual departure curve) and fundamental diagrams (flow against density per minute) |
-//! | [`capacity`] | `capacity`, `sensitivity` | the largest exit flow over constant demand levels, and the discharge while a queue persists |
+//! | [`capacity`] | `capacity` | the largest exit flow over constant demand levels, and the discharge while a queue persists |
+//! | [`sensitivity`] | `sensitivity` | one benchmark's capacity per cell count and per upper-level period, each with the policy trained for it |
 //! | [`predictor_accuracy`] | `predictor-accuracy` | RMSE per predicted step of the shipped models and constant velocity on a fresh dataset |
 //!
 //! Benchmarks that this build cannot run yet (those that need the upper-level PPO) appear in
@@ -31,6 +32,7 @@ pub mod predictor_accuracy;
 pub mod report;
 pub mod reproduce;
 pub mod runner;
+pub mod sensitivity;
 pub mod setup;
 pub mod spec;
 pub mod stats;

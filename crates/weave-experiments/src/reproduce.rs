@@ -262,7 +262,7 @@ fn section(e: &ExperimentSpec, runner: &Runner, out: &Path) -> Result<Section> {
         ExperimentKind::BenchmarkTable => crate::benchmark_table::write(e, &results, out)?,
         ExperimentKind::Diagrams => crate::diagrams::write(e, &results, out)?,
         ExperimentKind::Capacity => crate::capacity::write(e, &results, out)?,
-        ExperimentKind::Sensitivity => crate::capacity::write_sensitivity(e, &results, out)?,
+        ExperimentKind::Sensitivity => crate::sensitivity::write(e, &results, out)?,
         ExperimentKind::PredictorAccuracy => crate::predictor_accuracy::write(e, out)?,
     };
     if !results.is_empty() {

@@ -89,10 +89,10 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
     // demand levels, two seeds) for each sensitivity setting with a policy trained for it.
     let bilevel_built = Benchmark::BiLevelG.not_built().is_none();
     let spec = ExperimentSpec::from_file(&o.experiments.join("sensitivity.toml")).unwrap();
-    let settings = weave_experiments::grid::sensitivity_settings(&spec);
+    let settings = weave_experiments::sensitivity::settings(&spec);
     let with_policy = settings
         .iter()
-        .filter(|s| weave_experiments::grid::setting_overrides(Benchmark::BiLevelG, s.0, s.1).is_some())
+        .filter(|s| weave_experiments::sensitivity::setting_overrides(Benchmark::BiLevelG, s.0, s.1).is_some())
         .count();
     if bilevel_built {
         // The shipped setting (20 cells per lane, 1 s) and four others (5 cells; 0.2, 0.4, 2 s).
