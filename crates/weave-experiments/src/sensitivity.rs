@@ -22,6 +22,7 @@ use crate::report::{cell, column, read_csv, text_column, write_csv, Section};
 use crate::runner::RunResult;
 use crate::setup::Overrides;
 use crate::spec::ExperimentSpec;
+
 /// The settings (cells per lane, upper-level period [s]) of the sensitivity experiment: each
 /// cell count at the shipped policy's period, then each period at the shipped cell count (the
 /// shipped setting once), as in the paper's two figures. Empty when the benchmark has no shipped
