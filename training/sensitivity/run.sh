@@ -5,8 +5,11 @@
 #   nohup nice -n 10 training/sensitivity/run.sh > /tmp/sensitivity-train.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-# The slowest first (the 0.2 s period makes five times the upper-level steps).
-printf '%s\n' c20-t0.2 c40-t1 c20-t0.4 c5-t1 c10-t1 c20-t2 |
+# The slowest first (the 0.2 s period makes five times the upper-level steps); a setting already
+# shipped to models/bilevel-g/settings/ is not trained again.
+for s in c20-t0.2 c40-t1 c20-t0.4 c5-t1 c10-t1 c20-t2; do
+  [ -f "models/bilevel-g/settings/$s/card.json" ] || echo "$s"
+done |
   xargs -P 2 -I{} sh -c 'RAYON_NUM_THREADS=1 ./target/release/weave train upper --controller bilevel-g \
     --env-config training/sensitivity/{}.toml --out training/sensitivity/{} --quiet \
     > training/sensitivity/{}.log 2>&1 && echo "{} done" || echo "{} FAILED (training/sensitivity/{}.log)"'
