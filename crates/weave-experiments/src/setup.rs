@@ -137,17 +137,13 @@ fn policy_setting(dir: &Path, name: &str) -> Option<(u16, f64)> {
     Some((env.cells_per_lane, env.upper.period_s))
 }
 
-/// The folder that holds the policies of controller `name` trained for other settings than the
-/// shipped one (`models/<name>/settings/<setting>/`, for the sensitivity experiment).
-pub fn setting_policies_dir(name: &str) -> std::path::PathBuf {
-    shipped_policy_dir(name).join(SETTINGS)
-}
-
+/// The folder below a shipped policy's that holds the policies trained for other settings
+/// (`models/<name>/settings/<setting>/`, for the sensitivity experiment).
 const SETTINGS: &str = "settings";
 
 /// The folder of the policy of `name` trained for `cells` cells per lane and an upper-level
 /// period of `period_s` [s]: the shipped policy when it has that setting, else the first folder
-/// (in name order) below [`setting_policies_dir`] whose card says so; None when none has.
+/// (in name order) below `models/<name>/settings/` whose card says so; None when none has.
 pub fn policy_for_setting(name: &str, cells: u16, period_s: f64) -> Option<std::path::PathBuf> {
     find_policy(&shipped_policy_dir(name), name, cells, period_s)
 }
