@@ -114,6 +114,52 @@ fn tick(v: f64, span: f64) -> String {
     }
 }
 
+/// The plot corner whose legend box would cover the fewest data: each line is sampled along its
+/// segments (a line through a corner hides under the box as a point does), and the box's size is
+/// estimated from the label lengths and the 900 x 600 canvas (about 780 x 470 pixels of plot).
+/// Ties keep the first in the order upper left, upper right, lower right, lower left, so a figure
+/// with room in the upper left keeps its legend there.
+fn legend_corner(chart: &Chart, xs: (f64, f64), ys: (f64, f64)) -> SeriesLabelPosition {
+    let longest = chart.series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0) as f64;
+    // Pixels: swatch and padding 45, about 7.5 per character at 14 px; 19 per row plus padding.
+    let w = ((45.0 + 7.5 * longest) / 780.0).min(0.9);
+    let h = ((12.0 + 19.0 * chart.series.len() as f64) / 470.0).min(0.9);
+    let norm = |p: (f64, f64)| ((p.0 - xs.0) / (xs.1 - xs.0), (p.1 - ys.0) / (ys.1 - ys.0));
+    let mut samples: Vec<(f64, f64)> = Vec::new();
+    for s in &chart.series {
+        let pts: Vec<(f64, f64)> =
+            s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).map(norm).collect();
+        samples.extend(&pts);
+        if s.mark != Mark::Points {
+            for seg in pts.windows(2) {
+                for k in 1..20 {
+                    let t = k as f64 / 20.0;
+                    samples.push((seg[0].0 + t * (seg[1].0 - seg[0].0), seg[0].1 + t * (seg[1].1 - seg[0].1)));
+                }
+            }
+        }
+    }
+    // (position, x range, y range) of each corner's box, with a margin of 2 % for the marks.
+    let m = 0.02;
+    let corners = [
+        (SeriesLabelPosition::UpperLeft, (0.0, w + m), (1.0 - h - m, 1.0)),
+        (SeriesLabelPosition::UpperRight, (1.0 - w - m, 1.0), (1.0 - h - m, 1.0)),
+        (SeriesLabelPosition::LowerRight, (1.0 - w - m, 1.0), (0.0, h + m)),
+        (SeriesLabelPosition::LowerLeft, (0.0, w + m), (0.0, h + m)),
+    ];
+    let covered = |bx: (f64, f64), by: (f64, f64)| {
+        samples.iter().filter(|p| p.0 >= bx.0 && p.0 <= bx.1 && p.1 >= by.0 && p.1 <= by.1).count()
+    };
+    let mut best = (SeriesLabelPosition::UpperLeft, usize::MAX);
+    for (pos, bx, by) in corners {
+        let n = covered(bx, by);
+        if n < best.1 {
+            best = (pos, n);
+        }
+    }
+    best.0
+}
+
 fn render<DB: DrawingBackend>(chart: &Chart, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -173,7 +219,7 @@ where
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(legend_corner(chart, xs, ys))
         .draw()
         .map_err(|x| e(&x))?;
     Ok(())
@@ -181,7 +227,42 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::tick;
+    use super::{legend_corner, tick, Chart, Mark, Series};
+    use plotters::prelude::SeriesLabelPosition;
+
+    fn chart(lines: &[&[(f64, f64)]]) -> Chart {
+        Chart {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: lines
+                .iter()
+                .enumerate()
+                .map(|(i, p)| Series { label: format!("series {i}"), points: p.to_vec(), mark: Mark::Line, colour: i })
+                .collect(),
+            from_origin: false,
+        }
+    }
+
+    #[test]
+    fn the_legend_goes_to_the_corner_the_data_leave_free() {
+        let r = ((0.0, 1.0), (0.0, 1.0));
+        // Nothing near the upper left: the legend stays there.
+        assert!(matches!(
+            legend_corner(&chart(&[&[(0.0, 0.0), (1.0, 0.5)]]), r.0, r.1),
+            SeriesLabelPosition::UpperLeft
+        ));
+        // A line falling from the upper left to the lower right: the upper right is free.
+        assert!(matches!(
+            legend_corner(&chart(&[&[(0.0, 1.0), (1.0, 0.0)]]), r.0, r.1),
+            SeriesLabelPosition::UpperRight
+        ));
+        // Lines along the top and through the lower right leave only the lower left.
+        assert!(matches!(
+            legend_corner(&chart(&[&[(0.0, 0.98), (1.0, 0.98)], &[(0.5, 0.5), (1.0, 0.0)]]), r.0, r.1),
+            SeriesLabelPosition::LowerLeft
+        ));
+    }
 
     #[test]
     fn tick_labels_carry_only_the_decimals_the_axis_needs() {
