@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use crate::benchmarks::Benchmark;
 use crate::error::{ExperimentError, Result};
 use crate::plot::{self, Chart, Mark, Series};
-use crate::report::{cell, column, read_csv, text_column, write_csv, Section};
+use crate::report::{cell, column, listed, read_csv, text_column, write_csv, Section};
 use crate::runner::RunResult;
 use crate::setup::Overrides;
 use crate::spec::ExperimentSpec;
@@ -108,11 +108,11 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
     )?;
     let mut rows = Vec::new();
     let mut md = format!(
-        "Constant total demand levels {:?} veh/h, scenario `{}`, seeds {:?}. Capacity: the largest \
+        "Constant total demand levels {} veh/h, scenario `{}`, seeds {}. Capacity: the largest \
          exit flow over the levels (mean over seeds); discharge: the mean exit flow over the levels \
          at which at least {} vehicles still queue at the end.\n\n\
          | benchmark | penetration | capacity veh/(lane h) | at demand veh/h | discharge veh/(lane h) | levels with a queue |\n|---|---|---|---|---|---|\n",
-        levels, e.grid.scenario, e.grid.seeds, e.capacity.queue_min
+        listed(levels), e.grid.scenario, listed(&e.grid.seeds), e.capacity.queue_min
     );
     for c in &curves {
         let p = format!("{:.0} %", 100.0 * c.penetration);

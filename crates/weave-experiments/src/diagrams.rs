@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use crate::benchmarks::Benchmark;
 use crate::error::{ExperimentError, Result};
 use crate::plot::{self, Chart, Mark, Series};
-use crate::report::{cell, column, read_csv, text_column, write_csv, Section};
+use crate::report::{cell, column, listed, read_csv, text_column, write_csv, Section};
 use crate::runner::RunResult;
 use crate::setup;
 use crate::spec::ExperimentSpec;
@@ -61,8 +61,9 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
     let mut md = format!(
         "Queuing diagrams: cumulative departures against the virtual departure curve (arrivals \
          shifted by the free-flow travel time, {t_ff:.1} s), seed {seed}. Fundamental diagrams: flow \
-         against density per minute of the weaving zone, seeds {:?}. {} at 0 % is the reference in every chart.\n\n",
-        e.grid.seeds, baseline
+         against density per minute of the weaving zone, seeds {}. {} at 0 % is the reference in every chart.\n\n",
+        listed(&e.grid.seeds),
+        baseline
     );
     let benchmarks: Vec<Benchmark> =
         e.grid.benchmarks.iter().map(|b| Benchmark::parse(b).expect("validated")).collect();

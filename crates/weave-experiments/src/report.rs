@@ -76,6 +76,12 @@ pub fn cell(x: f64) -> String {
     }
 }
 
+/// Values for the report's prose, "5000, 5500, 6000" (not the `[5000.0, 5500.0, 6000.0]` of
+/// `Debug`).
+pub fn listed<T: std::fmt::Display>(values: &[T]) -> String {
+    values.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ")
+}
+
 /// `DIR/README.md` from the sections.
 pub fn write_readme(root: &Path, heading: &str, preamble: &str, sections: &[Section]) -> Result<PathBuf> {
     let mut md = format!("# {heading}\n\n{preamble}\n");
@@ -100,4 +106,16 @@ pub fn write_readme(root: &Path, heading: &str, preamble: &str, sections: &[Sect
     let path = root.join("README.md");
     weave_sim::output::write_atomic(&path, md.as_bytes()).map_err(|e| ExperimentError::io(&path, e))?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::listed;
+
+    #[test]
+    fn listed_values_read_as_prose() {
+        assert_eq!(listed(&[5000.0, 5500.0, 6500.5]), "5000, 5500, 6500.5");
+        assert_eq!(listed(&[1u64, 2, 3]), "1, 2, 3");
+        assert_eq!(listed::<u64>(&[]), "");
+    }
 }

@@ -18,7 +18,7 @@ use crate::benchmarks::Benchmark;
 use crate::capacity::curve;
 use crate::error::{ExperimentError, Result};
 use crate::plot::{self, Chart, Mark, Series};
-use crate::report::{cell, column, read_csv, text_column, write_csv, Section};
+use crate::report::{cell, column, listed, read_csv, text_column, write_csv, Section};
 use crate::runner::RunResult;
 use crate::setup::Overrides;
 use crate::spec::ExperimentSpec;
@@ -70,10 +70,10 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
             "Each setting runs {b} with the policy trained for it: the shipped one ({c} cells per \
              lane, {t} s) or one in `models/{}/settings/` (`weave train upper --env-config`, \
              training/README.md). A setting without a policy shows as \"no policy\". Capacity as in \
-             the capacity experiment, over demand levels {:?} veh/h, seeds {:?}.\n",
+             the capacity experiment, over demand levels {} veh/h, seeds {}.\n",
             b.controller(),
-            e.capacity.demand_veh_h,
-            e.grid.seeds
+            listed(&e.capacity.demand_veh_h),
+            listed(&e.grid.seeds)
         );
     }
     let missing = if b.not_built().is_some() { "not built" } else { "no policy" };
