@@ -37,7 +37,7 @@ fn write_experiments(dir: &Path) {
         (
             "sensitivity.toml",
             format!(
-                "name = \"sensitivity\"\ntitle = \"Sensitivity\"\nkind = \"sensitivity\"\n{GRID}\n[capacity]\ndemand_veh_h = [3000.0, 7000.0]\nqueue_min = 1\n[sensitivity]\ncells_per_lane = [5, 20]\n"
+                "name = \"sensitivity\"\ntitle = \"Sensitivity\"\nkind = \"sensitivity\"\n{GRID}\n[capacity]\ndemand_veh_h = [3000.0, 7000.0]\nqueue_min = 1\n[sensitivity]\ncells_per_lane = [5, 20]\nupper_period_s = [0.4, 1.0]\n"
             ),
         ),
         (
