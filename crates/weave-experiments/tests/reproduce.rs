@@ -95,8 +95,8 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
         .filter(|s| weave_experiments::sensitivity::setting_overrides(Benchmark::BiLevelG, s.0, s.1).is_some())
         .count();
     if bilevel_built {
-        // The shipped setting (20 cells per lane, 1 s) and four others (5 cells; 0.2, 0.4, 2 s).
-        assert_eq!(settings.len(), 5, "{settings:?}");
+        // The shipped setting (20 cells per lane, 1 s) and two others (5 cells; 0.4 s).
+        assert_eq!(settings.len(), 3, "{settings:?}");
         assert!(with_policy >= 1, "the shipped policy's setting runs");
     }
     let expected_runs = if bilevel_built { 24 + 4 * with_policy } else { 18 };
