@@ -291,6 +291,9 @@ fn settings_name_the_bad_field_and_variants_parse() {
     s.exits.seek_dv_mps = [3.0, 1.0];
     assert_eq!(s.validate().unwrap_err().field, "exits.seek_dv_mps");
     let mut s = MpcSettings::default();
+    s.exits.seek_dv_speed_share = -0.1;
+    assert_eq!(s.validate().unwrap_err().field, "exits.seek_dv_speed_share");
+    let mut s = MpcSettings::default();
     s.exits.seek_min_urgency = 1.0;
     assert_eq!(s.validate().unwrap_err().field, "exits.seek_min_urgency");
     let mut s = MpcSettings::default();

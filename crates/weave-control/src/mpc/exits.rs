@@ -27,7 +27,8 @@
 //! x_hi = x_L - l_r,L - l_f - d_0 - tau_l v_L (the circle geometry of the QP's constraints). An
 //! open gap (x_lo <= x_hi) has its target x* at the nearest point of the window; a closed one
 //! has x* = x_hi and must be opened by its follower. The time to reach x* with a relative speed of
-//! at most dv(u) (interpolated in `seek_dv_mps`, never above the speed limit) and a relative
+//! at most dv(u) (interpolated in `seek_dv_mps` from dv_0 at u = 0 to dv_1 at u = 1, never above
+//! the speed limit; optionally dv_0 is capped at r v_g, `seek_dv_speed_share`) and a relative
 //! acceleration `seek_accel` is T_a; the time to open a closed gap by `open_dv_mps` is T_o
 //! (doubled when F is a human driver, who may not yield). A gap is reachable when the CAV's own
 //! leader leaves room there and the change can end before the zone does (less 150 m per further
@@ -173,6 +174,14 @@ pub(crate) fn human_accepted_gap(f: &Vehicle, v_r: f64, b_safe: f64) -> f64 {
     hi
 }
 
+/// Largest speed difference to a gap of speed `v_gap` while seeking it, at urgency `u` [m/s]:
+/// from dv_0 (capped at r v_g when `seek_dv_speed_share` r is set) at u = 0 to dv_1 at u = 1.
+pub(crate) fn seek_dv(cfg: &ExitConfig, u: f64, v_gap: f64) -> f64 {
+    let [lo, hi] = cfg.seek_dv_mps;
+    let lo = if cfg.seek_dv_speed_share > 0.0 { lo.min(cfg.seek_dv_speed_share * v_gap) } else { lo };
+    lo + (hi - lo) * u
+}
+
 /// Time-gap factor (1 - s u) of a CAV with urgency `u`.
 pub(crate) fn time_gap_factor(cfg: &ExitConfig, u: f64) -> f64 {
     1.0 - cfg.time_gap_shrink * u
@@ -187,7 +196,6 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
     let d0 = clearance(s);
     let k = time_gap_factor(cfg, u);
     let (tau_l, tau_f) = (k * s.config.time_gap_leader, k * s.config.time_gap_follower);
-    let dv = cfg.seek_dv_mps[0] + (cfg.seek_dv_mps[1] - cfg.seek_dv_mps[0]) * u;
     let n = road.lanes_to_go(me.lane, me.destination);
     let deadline = road.weaving_end - f64::from(n.saturating_sub(1)) * FURTHER_CHANGE_M;
     let own_leader = view.leader(slot, me.lane).map(|l| &view.vehicles[l]);
@@ -211,6 +219,7 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
         let x_hi = l.map_or(f64::INFINITY, |l| l.state.x - l.dims.bicycle.lr - lf - d0 - tau_l * l.state.speed);
         // A gap without a leader is free road: its speed is the speed limit.
         let v_gap = l.map_or(road.speed_limit, |v| v.state.speed);
+        let dv = seek_dv(cfg, u, v_gap);
         // A follower that the CAV is alongside of (or ahead of) can drop back and open the
         // window behind the CAV; one it is behind cannot.
         let follower_opens = f.is_some_and(|f| x >= f.state.x - f.dims.length);
@@ -483,4 +492,26 @@ pub(crate) fn plan_exits(
         }
     }
     ExitOutcome { plans, claims }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The line-up speed cap: dv_0 at urgency 0 and dv_1 at urgency 1 whatever the gap's speed by
+    /// default; with the speed share r, a slow gap caps the urgency-0 end at r v_g, and the cap
+    /// still reaches dv_1 at full urgency.
+    #[test]
+    fn the_seeking_speed_cap_follows_urgency_and_the_gaps_speed() {
+        let mut cfg = ExitConfig::default();
+        let [lo, hi] = cfg.seek_dv_mps;
+        assert_eq!(seek_dv(&cfg, 0.0, 2.0), lo);
+        assert_eq!(seek_dv(&cfg, 1.0, 2.0), hi);
+        assert!((seek_dv(&cfg, 0.5, 25.0) - 0.5 * (lo + hi)).abs() < 1e-12);
+        cfg.seek_dv_speed_share = 0.1;
+        assert!((seek_dv(&cfg, 0.0, 3.0) - 0.3).abs() < 1e-12, "a queue at 3 m/s: 0.3 m/s");
+        assert_eq!(seek_dv(&cfg, 0.0, 25.0), lo, "free flow: unchanged");
+        assert_eq!(seek_dv(&cfg, 1.0, 3.0), hi, "full urgency: unchanged");
+        assert!((seek_dv(&cfg, 0.5, 0.0) - 0.5 * hi).abs() < 1e-12, "a standing gap: from 0");
+    }
 }

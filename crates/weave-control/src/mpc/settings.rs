@@ -73,6 +73,9 @@ pub struct ExitConfig {
     pub seek_gain: f64,
     /// Largest speed difference to the gap while seeking, at urgency 0 and 1 [m/s] (1, 5).
     pub seek_dv_mps: [f64; 2],
+    /// Share r of the gap's speed v_g that caps the urgency-0 end of `seek_dv_mps`: the cap rises
+    /// from min(dv_0, r v_g) at urgency 0 to dv_1 at urgency 1 [-] (0: off, dv_0 whatever the speed).
+    pub seek_dv_speed_share: f64,
     /// Relative acceleration assumed when estimating the time to reach a gap [m/s^2] (1.0).
     pub seek_accel: f64,
     /// Proportional gain k_o of gap opening: target speed v_req + k_o (s - s_need) [1/s] (0.5).
@@ -100,6 +103,7 @@ impl Default for ExitConfig {
             seek_min_urgency: 0.0,
             seek_gain: 0.4,
             seek_dv_mps: [1.0, 5.0],
+            seek_dv_speed_share: 0.0,
             seek_accel: 1.0,
             open_gain: 0.5,
             open_dv_mps: 2.0,
@@ -122,6 +126,7 @@ impl ExitConfig {
         check(pos(self.seek_gain), "exits.seek_gain", "must be positive")?;
         let [lo, hi] = self.seek_dv_mps;
         check(pos(lo) && pos(hi) && lo <= hi, "exits.seek_dv_mps", "must be positive and ascending")?;
+        check(nonneg(self.seek_dv_speed_share), "exits.seek_dv_speed_share", "must be non-negative")?;
         check(pos(self.seek_accel), "exits.seek_accel", "must be positive")?;
         check(pos(self.open_gain), "exits.open_gain", "must be positive")?;
         check(nonneg(self.open_dv_mps), "exits.open_dv_mps", "must be non-negative")
