@@ -16,6 +16,7 @@
 //! | tau_l, tau_f | time gaps toward leader and follower of a change, times (1 - s u) | s |
 //! | [x_lo, x_hi] | window of ego positions that satisfy the QP's gap to F and L | m |
 //! | x* | the target position in the gap, v_g the gap's speed | m, m/s |
+//! | dv_0, dv_1, r | line-up speed caps at urgency 0 and 1 (`seek_dv_mps`), share of v_g capping dv_0 (`seek_dv_speed_share`, 0: off) | m/s, - |
 //!
 //! **Urgency** (the paper only says that it grows toward the zone end) follows the human drivers'
 //! law: u = clamp(1 - d / (n D), 0, 1). It multiplies the exit-y weight by (1 + k_y u) and shrinks
