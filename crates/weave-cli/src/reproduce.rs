@@ -34,6 +34,11 @@ pub struct ReproduceArgs {
     /// writes nothing).
     #[arg(long)]
     pub status: bool,
+    /// Record this build's fingerprint in every run folder that has its metrics but no
+    /// fingerprint (made before run fingerprints existed), vouching that this build would make
+    /// them the same, and stop. Without it such folders count as stale and are made again.
+    #[arg(long, conflicts_with = "status")]
+    pub adopt: bool,
 }
 
 pub fn run(a: ReproduceArgs) -> Result<()> {
@@ -48,15 +53,21 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         progress: !a.quiet,
         predictor: a.predictor,
     };
+    if a.adopt {
+        let n = weave_experiments::reproduce::adopt(&o)?;
+        println!("stamped {n} run folders in {} with this build's fingerprint", o.out.display());
+        return Ok(());
+    }
     if a.status {
         for e in &weave_experiments::reproduce::status(&o)? {
             println!(
-                "{}: {} of {} runs finished ({} left, {} of them with an MPC{})",
+                "{}: {} of {} runs finished ({} left, {} of them with an MPC{}{})",
                 e.name,
                 e.finished,
                 e.runs,
                 e.runs - e.finished,
                 e.mpc_left,
+                if e.stale > 0 { format!(", {} made by other settings (stale)", e.stale) } else { String::new() },
                 priced(&e.left)
             );
         }

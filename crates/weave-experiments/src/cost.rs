@@ -59,15 +59,17 @@ pub struct Estimate {
 }
 
 impl RunCosts {
-    /// Read the `timings.json` of every finished run among `runs` (a finished run without one,
-    /// or with one that does not parse, is left out).
+    /// Read the `timings.json` of every run among `runs` that has its metrics (a run without one,
+    /// or with one that does not parse, is left out); only the finished ones count as spent.
     pub fn from_finished(runner: &Runner, runs: &[RunSpec]) -> Self {
         let mut kinds: HashMap<String, Vec<f64>> = HashMap::new();
         let mut rates: HashMap<String, Vec<f64>> = HashMap::new();
         let mut by_key = HashMap::new();
+        let mut seen = std::collections::HashSet::new();
         for r in runs {
             let key = r.key();
-            if by_key.contains_key(&key) || !runner.is_finished(r) {
+            // A stale run (made by other settings, `Runner::is_finished`) still prices its kind.
+            if !runner.has_metrics(r) || !seen.insert(key.clone()) {
                 continue;
             }
             let Ok(text) = std::fs::read_to_string(runner.run_dir(r).join("timings.json")) else { continue };
@@ -75,7 +77,9 @@ impl RunCosts {
             let Some(wall) = v.get("wall_seconds").and_then(serde_json::Value::as_f64) else { continue };
             kinds.entry(kind(&key)).or_default().push(wall);
             rates.entry(rate(&key).to_string()).or_default().push(wall);
-            by_key.insert(key, wall);
+            if runner.is_finished(r) {
+                by_key.insert(key, wall);
+            }
         }
         let med = |m: HashMap<String, Vec<f64>>| m.into_iter().map(|(k, mut v)| (k, median(&mut v))).collect();
         RunCosts { by_kind: med(kinds), by_rate: med(rates), by_key }

@@ -149,10 +149,14 @@ pub struct ExperimentStatus {
     /// Distinct runs of the experiment (runs it shares with another are counted in both; the
     /// predictor table counts its dataset as one run).
     pub runs: usize,
-    /// Of those, the finished ones (their `metrics.json` exists).
+    /// Of those, the finished ones (their `metrics.json` exists and their fingerprint is this
+    /// build's, `Runner::is_finished`).
     pub finished: usize,
     /// Of the unfinished ones, those that run an MPC (the slow ones).
     pub mpc_left: usize,
+    /// Of the unfinished ones, those made by other settings, policy or predictor (stale: their
+    /// fingerprint is not this build's, or they have none).
+    pub stale: usize,
     /// Run time the unfinished ones will take, estimated from the finished runs ([`crate::cost`]).
     pub left: Estimate,
 }
@@ -173,6 +177,7 @@ pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
                     runs: 1,
                     finished: usize::from(ready),
                     mpc_left: 0,
+                    stale: 0,
                     // Drawing the dataset and evaluating take seconds.
                     left: Estimate::default(),
                 });
@@ -186,6 +191,7 @@ pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
                 runs: runs.len(),
                 finished: runs.len() - left.len(),
                 mpc_left: left.iter().filter(|r| r.benchmark.uses_mpc()).count(),
+                stale: left.iter().filter(|r| runner.has_metrics(r)).count(),
                 left: costs.estimate(left.iter().copied()),
             })
         })
@@ -209,6 +215,14 @@ pub fn time_spent(o: &ReproduceOptions) -> Result<(f64, usize)> {
     let costs = costs(o, &runner)?;
     let runs: Vec<RunSpec> = selected(o)?.iter().flat_map(runs_of).collect();
     Ok(costs.spent(&runs))
+}
+
+/// Stamp every made run that `o` selects and that has no fingerprint with this build's
+/// ([`Runner::adopt`]); returns how many. Takes the output folder's lock.
+pub fn adopt(o: &ReproduceOptions) -> Result<usize> {
+    let _lock = lock(&o.out)?;
+    let runs: Vec<RunSpec> = selected(o)?.iter().flat_map(runs_of).collect();
+    reader(o).adopt(&runs)
 }
 
 /// A runner that only reads the output folder.

@@ -1,6 +1,15 @@
 //! The resumable parallel runner: every run writes its folder under `ROOT/runs/KEY` (made in a
 //! temporary folder and renamed when complete, so an interrupted run leaves nothing that looks
-//! finished); a run whose `metrics.json` exists is read, not made again.
+//! finished); a finished run is read, not made again.
+//!
+//! A run is finished when its folder holds `metrics.json` and a `fingerprint.txt` equal to the
+//! one this build computes for it ([`Runner::fingerprint`]): the run's key, the resolved
+//! scenario, the settings of its controller with every default filled in, the HV predictor's
+//! weights and, for a trained upper level, the policy's card (which names its weights by their
+//! sha256 and holds the lower level it was trained on). So a changed default, a retrained policy
+//! or another predictor makes the run again instead of reusing it; a change of the code that
+//! keeps every setting is not seen. A run folder without a fingerprint (made before they existed)
+//! counts as stale; [`Runner::adopt`] stamps such folders when they are known to match this build.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -14,6 +23,9 @@ use weave_sim::Simulation;
 use crate::error::{ExperimentError, Result};
 use crate::grid::RunSpec;
 use crate::setup;
+
+/// The file of a run folder that records what made the run ([`Runner::fingerprint`]).
+pub const FINGERPRINT: &str = "fingerprint.txt";
 
 /// A finished run: its folder and its metrics as written.
 #[derive(Clone, Debug)]
@@ -54,9 +66,64 @@ impl Runner {
         self.root.join("runs").join(r.key())
     }
 
-    /// Whether run `r` is finished (its `metrics.json` exists).
-    pub fn is_finished(&self, r: &RunSpec) -> bool {
+    /// Whether run `r` has been made by some build (its `metrics.json` exists), finished or stale.
+    pub fn has_metrics(&self, r: &RunSpec) -> bool {
         self.run_dir(r).join("metrics.json").exists()
+    }
+
+    /// Whether run `r` is finished: made, and by what this build would make it with (its recorded
+    /// fingerprint equals [`Runner::fingerprint`]).
+    pub fn is_finished(&self, r: &RunSpec) -> bool {
+        self.has_metrics(r)
+            && std::fs::read_to_string(self.run_dir(r).join(FINGERPRINT))
+                .is_ok_and(|recorded| self.fingerprint(r).is_ok_and(|now| now == recorded))
+    }
+
+    /// What decides the outcome of run `r` besides the code, one `name = value` line each: the
+    /// run's key, the sha256 of the resolved scenario's TOML, of the settings of its controller
+    /// family (the MPC's for MPC and bi-level runs, HLC's for the HLC runs, none for HDM), the HV
+    /// predictor (`evolve` with its weights' sha256, or `cv`), and for a trained upper level the
+    /// sha256 of the policy's card.
+    pub fn fingerprint(&self, r: &RunSpec) -> Result<String> {
+        let sha = |bytes: &[u8]| weave_predict::store::sha256_hex(bytes);
+        let spec = setup::apply(setup::scenario(&r.scenario)?, &r.overrides)?;
+        let mut lines = vec![format!("run = {}", r.key()), format!("scenario = {}", toml_sha(&spec, r)?)];
+        let name = r.benchmark.controller();
+        if r.benchmark.uses_mpc() {
+            lines.push(format!("mpc = {}", toml_sha(&r.settings.mpc, r)?));
+            let predictor = match self.predictor.as_str() {
+                "evolve" => format!("evolve {}", weave_predict::learned::LearnedPredictor::shipped_card()?.sha256),
+                other => other.to_string(),
+            };
+            lines.push(format!("predictor = {predictor}"));
+        } else if name.starts_with("hlc") {
+            lines.push(format!("hlc = {}", toml_sha(&r.settings.hlc, r)?));
+        }
+        if setup::BILEVEL_CONTROLLERS.contains(&name) {
+            let dir = self.policy_dir(r)?.unwrap_or_else(|| setup::shipped_policy_dir(name));
+            let path = dir.join(weave_rl::store::CARD);
+            let card = std::fs::read(&path).map_err(|e| ExperimentError::io(&path, e))?;
+            lines.push(format!("policy = {}", sha(&card)));
+        }
+        Ok(lines.join("\n") + "\n")
+    }
+
+    /// Record this build's fingerprint in every run of `runs` that has its metrics but no
+    /// fingerprint (folders made before fingerprints existed), for a caller who knows that they
+    /// were made with what this build would use; returns how many it stamped. A run whose
+    /// recorded fingerprint differs is left as it is (stale).
+    pub fn adopt(&self, runs: &[RunSpec]) -> Result<usize> {
+        let mut stamped = 0;
+        for r in runs {
+            let path = self.run_dir(r).join(FINGERPRINT);
+            if !self.has_metrics(r) || path.exists() {
+                continue;
+            }
+            let text = self.fingerprint(r)?;
+            weave_sim::output::write_atomic(&path, text.as_bytes()).map_err(|e| ExperimentError::io(&path, e))?;
+            stamped += 1;
+        }
+        Ok(stamped)
     }
 
     /// Whether every run of `runs` is finished.
@@ -132,10 +199,31 @@ impl Runner {
     /// Make `r` unless it is finished (for a caller that spreads runs over other workers, such
     /// as the Python package's Ray sweep); true when it was made.
     pub fn ensure(&self, r: &RunSpec) -> Result<bool> {
-        if self.run_dir(r).join("metrics.json").exists() {
+        if self.is_finished(r) {
             return Ok(false);
         }
         self.make(r).map(|_| true)
+    }
+
+    /// The policy folder of a bi-level run trained for the run's setting: None for the shipped
+    /// policy (a run that overrides neither the cell count nor the upper-level period).
+    fn policy_dir(&self, r: &RunSpec) -> Result<Option<PathBuf>> {
+        let name = r.benchmark.controller();
+        match (r.overrides.cells_per_lane, r.overrides.upper_period_s) {
+            (None, None) => Ok(None),
+            (c, t) => {
+                let shipped = setup::shipped_policy_setting(name);
+                let cells = match c.or(shipped.map(|s| s.0)) {
+                    Some(c) => c,
+                    None => setup::apply(setup::scenario(&r.scenario)?, &r.overrides)?.road.cells_per_lane,
+                };
+                let t = t.or(shipped.map(|s| s.1)).unwrap_or(1.0);
+                setup::policy_for_setting(name, cells, t).map(Some).ok_or_else(|| ExperimentError::Run {
+                    run: r.key(),
+                    why: format!("no policy of {name} was trained for {cells} cells per lane and a {t} s period"),
+                })
+            }
+        }
     }
 
     /// Make one run into a temporary folder and move it into place.
@@ -148,20 +236,10 @@ impl Runner {
             Box::new(weave_control::ConstantVelocity)
         };
         let name = r.benchmark.controller();
+        let fingerprint = self.fingerprint(r)?;
         let (mut controller, spec) = if setup::BILEVEL_CONTROLLERS.contains(&name) {
-            // The policy trained for the run's setting (the shipped one unless the run names
-            // another), with the lower level it was trained on.
-            let policy = match (r.overrides.cells_per_lane, r.overrides.upper_period_s) {
-                (None, None) => None,
-                (c, t) => {
-                    let shipped = setup::shipped_policy_setting(name);
-                    let c = c.or(shipped.map(|s| s.0)).unwrap_or(spec.road.cells_per_lane);
-                    let t = t.or(shipped.map(|s| s.1)).unwrap_or(1.0);
-                    Some(setup::policy_for_setting(name, c, t).ok_or_else(|| {
-                        fail(format!("no policy of {name} was trained for {c} cells per lane and a {t} s period"))
-                    })?)
-                }
-            };
+            // The policy trained for the run's setting, with the lower level it was trained on.
+            let policy = self.policy_dir(r)?;
             setup::bilevel(name, Some(r.settings.mpc.solver), predictor, spec, policy.as_deref())?
         } else {
             (setup::controller(name, &r.settings, predictor, &spec)?, spec)
@@ -179,11 +257,19 @@ impl Runner {
         let scenario = toml::to_string(sim.spec()).map_err(|e| fail(e.to_string()))?;
         weave_sim::output::write_atomic(&tmp.join("scenario.toml"), scenario.as_bytes())
             .map_err(|e| ExperimentError::io(&tmp, e))?;
+        weave_sim::output::write_atomic(&tmp.join(FINGERPRINT), fingerprint.as_bytes())
+            .map_err(|e| ExperimentError::io(&tmp, e))?;
         if dir.exists() {
             std::fs::remove_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;
         }
         std::fs::rename(&tmp, &dir).map_err(|e| ExperimentError::io(&dir, e))
     }
+}
+
+/// The sha256 of `v`'s TOML (every field, defaults included), hex.
+fn toml_sha<T: serde::Serialize>(v: &T, r: &RunSpec) -> Result<String> {
+    let text = toml::to_string(v).map_err(|e| ExperimentError::Run { run: r.key(), why: e.to_string() })?;
+    Ok(weave_predict::store::sha256_hex(text.as_bytes()))
 }
 
 fn partial_dir(dir: &Path) -> PathBuf {

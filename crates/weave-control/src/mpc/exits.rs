@@ -485,7 +485,14 @@ pub(crate) fn plan_exits(
                 }
                 let Some(l) = view.leader(slot, adj) else { continue };
                 let r = &view.vehicles[l];
-                if r.kind == VehicleKind::Hv && r.target_lane.is_none() && r.requested_lane == Some(me.lane) {
+                // What the CAV sees of the driver's urgency: its distance to the zone end.
+                let seen_urgency = (1.0 - (road.weaving_end - r.state.x) / cfg.urgency_distance_m).clamp(0.0, 1.0);
+                if r.kind == VehicleKind::Hv
+                    && r.target_lane.is_none()
+                    && r.requested_lane == Some(me.lane)
+                    && seen_urgency >= cfg.yield_to_hvs_min_urgency
+                    && r.state.speed >= cfg.yield_to_hvs_min_speed_mps
+                {
                     // The human driver's urgency is not known to the CAV: full time gaps.
                     open(&mut plans, k, r, 0.0);
                 }

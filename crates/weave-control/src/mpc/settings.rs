@@ -84,6 +84,13 @@ pub struct ExitConfig {
     pub open_dv_mps: f64,
     /// CAVs also open gaps for human drivers who signal a change into their lane (true).
     pub yield_to_hvs: bool,
+    /// With `yield_to_hvs`, a CAV opens a gap for a signalling human driver only once the
+    /// driver's urgency as the CAV can see it, clamp(1 - d / D) from the driver's distance d to
+    /// the zone end, reaches this [-] (0: whenever the driver signals).
+    pub yield_to_hvs_min_urgency: f64,
+    /// With `yield_to_hvs`, a CAV opens a gap for a signalling human driver only while the
+    /// driver drives at least this fast [m/s] (0: at any speed).
+    pub yield_to_hvs_min_speed_mps: f64,
     /// A CAV opening a gap for a human driver opens it to what the driver's lane-change model
     /// accepts: a bumper gap at which the CAV, judged by its IDM parameters, would brake no
     /// harder than the population's b_safe behind the driver (false). Without it the CAV opens
@@ -108,6 +115,8 @@ impl Default for ExitConfig {
             open_gain: 0.5,
             open_dv_mps: 2.0,
             yield_to_hvs: true,
+            yield_to_hvs_min_urgency: 0.0,
+            yield_to_hvs_min_speed_mps: 0.0,
             open_to_human_acceptance: false,
         }
     }
@@ -127,6 +136,12 @@ impl ExitConfig {
         let [lo, hi] = self.seek_dv_mps;
         check(pos(lo) && pos(hi) && lo <= hi, "exits.seek_dv_mps", "must be positive and ascending")?;
         check(nonneg(self.seek_dv_speed_share), "exits.seek_dv_speed_share", "must be non-negative")?;
+        check(
+            (0.0..1.0).contains(&self.yield_to_hvs_min_urgency),
+            "exits.yield_to_hvs_min_urgency",
+            "must be in [0, 1)",
+        )?;
+        check(nonneg(self.yield_to_hvs_min_speed_mps), "exits.yield_to_hvs_min_speed_mps", "must be non-negative")?;
         check(pos(self.seek_accel), "exits.seek_accel", "must be positive")?;
         check(pos(self.open_gain), "exits.open_gain", "must be positive")?;
         check(nonneg(self.open_dv_mps), "exits.open_dv_mps", "must be non-negative")
