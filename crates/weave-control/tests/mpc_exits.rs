@@ -368,26 +368,41 @@ fn a_cav_does_not_change_into_a_gap_it_cannot_stop_in() {
 }
 
 /// A human driver on the auxiliary lane, bound for the mainline, beside a platoon of CAVs on
-/// lane 1 (a car every 21 m at 22 m/s). The CAVs yield to its signal; opening only their own
-/// follower time gap (0.3 s) leaves a gap the driver's MOBIL rejects (the CAV, judged by its IDM
-/// parameters, would brake harder than b_safe behind it), so it must open to the driver's
-/// acceptance. Returns the driver's lane when it leaves the weaving zone.
-fn human_merging_into_a_cav_platoon(open_to_human_acceptance: bool) -> Option<u8> {
+/// lane 1 (a car every 21 m at 22 m/s). With `yield_to_hvs` the CAVs yield to its signal;
+/// opening only their own follower time gap (0.3 s) leaves a gap the driver's MOBIL rejects (the
+/// CAV, judged by its IDM parameters, would brake harder than b_safe behind it), so it must open
+/// to the driver's acceptance. Returns the driver's lane when it leaves the weaving zone and
+/// the steps in which a CAV yielded.
+fn human_merging_into_a_cav_platoon(yield_to_hvs: bool, open_to_human_acceptance: bool) -> (Option<u8>, u64) {
     let mut s = empty(40.0);
     s.vehicles = (0..8).map(|k| veh(1, -60.0 + 21.0 * k as f64, 22.0, "cav", "mainline")).collect();
     s.vehicles.push(veh(0, 15.0, 22.0, "hv", "mainline"));
     let driver = 8;
     let mut settings = MpcSettings::default();
+    settings.exits.yield_to_hvs = yield_to_hvs;
     settings.exits.open_to_human_acceptance = open_to_human_acceptance;
     let mut mpc = MpcController::new(settings, Box::new(ConstantVelocity));
     let (sim, lane_at_end) = lane_leaving_the_zone(s, 3, &mut mpc, driver);
-    assert!(mpc.statistics().yielding_steps > 0, "nobody yielded");
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
-    lane_at_end
+    (lane_at_end, mpc.statistics().yielding_steps)
 }
 
 #[test]
 fn a_human_driver_merges_into_a_cav_platoon_that_opens_to_its_acceptance() {
-    assert_eq!(human_merging_into_a_cav_platoon(true), Some(1), "the driver missed its exit");
-    assert_eq!(human_merging_into_a_cav_platoon(false), Some(0), "the own time gap alone let it in");
+    let (lane, yielded) = human_merging_into_a_cav_platoon(true, true);
+    assert!(yielded > 0, "nobody yielded");
+    assert_eq!(lane, Some(1), "the driver missed its exit");
+    let (lane, yielded) = human_merging_into_a_cav_platoon(true, false);
+    assert!(yielded > 0, "nobody yielded");
+    assert_eq!(lane, Some(0), "the own time gap alone let it in");
+}
+
+/// By default (no courtesy to human drivers) no CAV of the platoon yields to the signalling
+/// driver, and with this dense a platoon the driver cannot merge.
+#[test]
+fn by_default_cavs_do_not_open_gaps_for_human_drivers() {
+    assert!(!MpcSettings::default().exits.yield_to_hvs);
+    let (lane, yielded) = human_merging_into_a_cav_platoon(false, false);
+    assert_eq!(yielded, 0, "a CAV yielded to the human driver");
+    assert_eq!(lane, Some(0));
 }

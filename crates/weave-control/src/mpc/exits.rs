@@ -53,8 +53,10 @@
 //! v_R + clamp(k_o (s - tau_f v_F), -`open_dv_mps`, 0), where s is the circle clearance from F to
 //! the claimant R and v_R the claimant's speed, while s < tau_f v_F + `OPEN_BUFFER_M`: it drops
 //! back gently until the claimant fits, then holds the distance. Its
-//! QP still keeps every safety constraint. With `yield_to_hvs` a CAV does the same for the nearest
-//! human driver ahead on an adjacent lane who signals a change into its lane.
+//! QP still keeps every safety constraint. With `yield_to_hvs` (off by default: in mixed traffic
+//! these openings for people cost more exit flow than they bring, docs/mpc.md, ninth round) a CAV
+//! does the same for the nearest human driver ahead on an adjacent lane who signals a change into
+//! its lane.
 
 use std::collections::BTreeMap;
 
@@ -485,14 +487,7 @@ pub(crate) fn plan_exits(
                 }
                 let Some(l) = view.leader(slot, adj) else { continue };
                 let r = &view.vehicles[l];
-                // What the CAV sees of the driver's urgency: its distance to the zone end.
-                let seen_urgency = (1.0 - (road.weaving_end - r.state.x) / cfg.urgency_distance_m).clamp(0.0, 1.0);
-                if r.kind == VehicleKind::Hv
-                    && r.target_lane.is_none()
-                    && r.requested_lane == Some(me.lane)
-                    && seen_urgency >= cfg.yield_to_hvs_min_urgency
-                    && r.state.speed >= cfg.yield_to_hvs_min_speed_mps
-                {
+                if r.kind == VehicleKind::Hv && r.target_lane.is_none() && r.requested_lane == Some(me.lane) {
                     // The human driver's urgency is not known to the CAV: full time gaps.
                     open(&mut plans, k, r, 0.0);
                 }
@@ -506,12 +501,12 @@ pub(crate) fn plan_exits(
 mod tests {
     use super::*;
 
-    /// The line-up speed cap: dv_0 at urgency 0 and dv_1 at urgency 1 whatever the gap's speed by
-    /// default; with the speed share r, a slow gap caps the urgency-0 end at r v_g, and the cap
-    /// still reaches dv_1 at full urgency.
+    /// The line-up speed cap: without the speed share, dv_0 at urgency 0 and dv_1 at urgency 1
+    /// whatever the gap's speed; with the speed share r, a slow gap caps the urgency-0 end at
+    /// r v_g, and the cap still reaches dv_1 at full urgency.
     #[test]
     fn the_seeking_speed_cap_follows_urgency_and_the_gaps_speed() {
-        let mut cfg = ExitConfig::default();
+        let mut cfg = ExitConfig { seek_dv_speed_share: 0.0, ..ExitConfig::default() };
         let [lo, hi] = cfg.seek_dv_mps;
         assert_eq!(seek_dv(&cfg, 0.0, 2.0), lo);
         assert_eq!(seek_dv(&cfg, 1.0, 2.0), hi);
@@ -521,5 +516,9 @@ mod tests {
         assert_eq!(seek_dv(&cfg, 0.0, 25.0), lo, "free flow: unchanged");
         assert_eq!(seek_dv(&cfg, 1.0, 3.0), hi, "full urgency: unchanged");
         assert!((seek_dv(&cfg, 0.5, 0.0) - 0.5 * hi).abs() < 1e-12, "a standing gap: from 0");
+        // The default share, 0.05: below 20 m/s the urgency-0 end is capped.
+        let cfg = ExitConfig::default();
+        assert!((seek_dv(&cfg, 0.0, 10.0) - 0.5).abs() < 1e-12, "a queue at 10 m/s: 0.5 m/s");
+        assert_eq!(seek_dv(&cfg, 0.0, 25.0), lo, "free flow: unchanged");
     }
 }

@@ -74,7 +74,8 @@ pub struct ExitConfig {
     /// Largest speed difference to the gap while seeking, at urgency 0 and 1 [m/s] (1, 5).
     pub seek_dv_mps: [f64; 2],
     /// Share r of the gap's speed v_g that caps the urgency-0 end of `seek_dv_mps`: the cap rises
-    /// from min(dv_0, r v_g) at urgency 0 to dv_1 at urgency 1 [-] (0: off, dv_0 whatever the speed).
+    /// from min(dv_0, r v_g) at urgency 0 to dv_1 at urgency 1 [-] (0.05; 0 turns it off, dv_0
+    /// whatever the speed, as before the ninth tuning round).
     pub seek_dv_speed_share: f64,
     /// Relative acceleration assumed when estimating the time to reach a gap [m/s^2] (1.0).
     pub seek_accel: f64,
@@ -82,16 +83,11 @@ pub struct ExitConfig {
     pub open_gain: f64,
     /// Largest speed drop below the requester while opening a gap [m/s] (2).
     pub open_dv_mps: f64,
-    /// CAVs also open gaps for human drivers who signal a change into their lane (true).
+    /// CAVs also open gaps for human drivers who signal a change into their lane (false; true
+    /// before the ninth tuning round: on the 60 % tuning seeds the exit flow was 11 % higher
+    /// without these openings, docs/mpc.md).
     pub yield_to_hvs: bool,
-    /// With `yield_to_hvs`, a CAV opens a gap for a signalling human driver only once the
-    /// driver's urgency as the CAV can see it, clamp(1 - d / D) from the driver's distance d to
-    /// the zone end, reaches this [-] (0: whenever the driver signals).
-    pub yield_to_hvs_min_urgency: f64,
-    /// With `yield_to_hvs`, a CAV opens a gap for a signalling human driver only while the
-    /// driver drives at least this fast [m/s] (0: at any speed).
-    pub yield_to_hvs_min_speed_mps: f64,
-    /// A CAV opening a gap for a human driver opens it to what the driver's lane-change model
+    /// With `yield_to_hvs`, a CAV opening a gap for a human driver opens it to what the driver's lane-change model
     /// accepts: a bumper gap at which the CAV, judged by its IDM parameters, would brake no
     /// harder than the population's b_safe behind the driver (false). Without it the CAV opens
     /// only its own follower time gap, which human drivers often reject. Off by default: on the
@@ -110,13 +106,11 @@ impl Default for ExitConfig {
             seek_min_urgency: 0.0,
             seek_gain: 0.4,
             seek_dv_mps: [1.0, 5.0],
-            seek_dv_speed_share: 0.0,
+            seek_dv_speed_share: 0.05,
             seek_accel: 1.0,
             open_gain: 0.5,
             open_dv_mps: 2.0,
-            yield_to_hvs: true,
-            yield_to_hvs_min_urgency: 0.0,
-            yield_to_hvs_min_speed_mps: 0.0,
+            yield_to_hvs: false,
             open_to_human_acceptance: false,
         }
     }
@@ -136,12 +130,6 @@ impl ExitConfig {
         let [lo, hi] = self.seek_dv_mps;
         check(pos(lo) && pos(hi) && lo <= hi, "exits.seek_dv_mps", "must be positive and ascending")?;
         check(nonneg(self.seek_dv_speed_share), "exits.seek_dv_speed_share", "must be non-negative")?;
-        check(
-            (0.0..1.0).contains(&self.yield_to_hvs_min_urgency),
-            "exits.yield_to_hvs_min_urgency",
-            "must be in [0, 1)",
-        )?;
-        check(nonneg(self.yield_to_hvs_min_speed_mps), "exits.yield_to_hvs_min_speed_mps", "must be non-negative")?;
         check(pos(self.seek_accel), "exits.seek_accel", "must be positive")?;
         check(pos(self.open_gain), "exits.open_gain", "must be positive")?;
         check(nonneg(self.open_dv_mps), "exits.open_dv_mps", "must be non-negative")
