@@ -25,7 +25,7 @@ def main() -> int:
     ap.add_argument("--note", default="", help="what else shared the machine during the training")
     ap.add_argument(
         "--code",
-        default="the lower level of commit 7b0f386 (the MPC `weave` variant at its defaults), as the shipped policy's",
+        default="the lower level of commit fa89752 (the MPC `weave` variant at its ninth-round defaults, docs/mpc.md), as the shipped policy's",
         help="the code the training ran on",
     )
     a = ap.parse_args()
