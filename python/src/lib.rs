@@ -258,7 +258,7 @@ fn experiment(file: &Path, quick: bool) -> PyResult<ExperimentSpec> {
 }
 
 fn runner(out: &Path, predictor: &str) -> Runner {
-    Runner { root: out.to_path_buf(), jobs: 1, progress: false, predictor: predictor.into() }
+    Runner::new(out, 1, false, predictor)
 }
 
 /// The keys of the runs of the experiment in `file` (each once).

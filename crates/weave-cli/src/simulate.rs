@@ -195,6 +195,16 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         "{} / {} / penetration {:.2} / seed {}: speed {:.1} km/h, exit flow {:.0} veh/(lane h), misses {}, collisions {}",
         m.scenario, m.controller, m.penetration, m.seed, m.space_mean_speed_kmh, m.exit_flow_veh_per_lane_h, m.misses, m.collisions
     );
+    println!(
+        "correct-exit flow {:.0} veh/(lane h), total time spent {:.1} veh h (delay {:.1}), {}",
+        m.correct_exit_flow_veh_per_lane_h,
+        m.time_spent.total_time_spent_veh_h,
+        m.time_spent.total_delay_veh_h,
+        match m.breakdown_time_s {
+            Some(t) => format!("broke down at t = {t:.0} s ({} congested minutes)", m.congested_minutes),
+            None => "no breakdown".into(),
+        }
+    );
     if let Some(c) = &m.capacity {
         println!(
             "breakdown at t = {:.0} s: pre-breakdown {:.0}, discharge {:.0} veh/(lane h), capacity drop {:.1} %",

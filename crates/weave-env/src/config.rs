@@ -3,7 +3,20 @@
 use serde::{Deserialize, Serialize};
 use weave_control::{HlcConfig, MpcSettings, UpperConfig};
 
-/// Weights and scale of the reward (the paper's: 1, 1, -2 and 1,800 veh/(lane h)).
+/// Which passages of the zone end the reward's flow term counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlowCount {
+    /// Every passage, misses included (the paper's literal term: it pays a controller for letting
+    /// weaving vehicles drive past their exits).
+    Exits,
+    /// Only the passages on the destination lane (the default).
+    #[default]
+    CorrectExits,
+}
+
+/// Weights and scale of the reward (the paper's: 1, 1, -2 and 1,800 veh/(lane h); the flow term
+/// counts correct exits by default, and a total-time-spent term is available at weight 0).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardConfig {
@@ -13,6 +26,10 @@ pub struct RewardConfig {
     pub flow_weight: f64,
     /// beta_miss, weight of the misses of the step (-2).
     pub miss_weight: f64,
+    /// beta_tts, weight of the total-time-spent term (0: off; negative to penalise time spent).
+    pub time_spent_weight: f64,
+    /// The passages the flow term counts (`correct_exits`, or the paper's `exits`).
+    pub flow: FlowCount,
     /// q_max, the capacity without lane changes that normalises the exit flow [veh/(lane h)]
     /// (1,800).
     pub q_max_veh_per_lane_h: f64,
@@ -20,7 +37,14 @@ pub struct RewardConfig {
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { speed_weight: 1.0, flow_weight: 1.0, miss_weight: -2.0, q_max_veh_per_lane_h: 1800.0 }
+        Self {
+            speed_weight: 1.0,
+            flow_weight: 1.0,
+            miss_weight: -2.0,
+            time_spent_weight: 0.0,
+            flow: FlowCount::CorrectExits,
+            q_max_veh_per_lane_h: 1800.0,
+        }
     }
 }
 
@@ -104,6 +128,7 @@ impl EnvConfig {
             ("reward.speed_weight", r.speed_weight),
             ("reward.flow_weight", r.flow_weight),
             ("reward.miss_weight", r.miss_weight),
+            ("reward.time_spent_weight", r.time_spent_weight),
         ] {
             if !v.is_finite() {
                 return bad(field, format!("{v} must be a finite number"));

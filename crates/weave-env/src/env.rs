@@ -12,8 +12,8 @@ use weave_control::upper::LowerLevel;
 use weave_control::{BiLevelController, HlcController, MpcController, TrajectoryPredictor};
 use weave_sim::{Controller, ScenarioSpec, Simulation};
 
-use crate::config::{EnvConfig, EnvError, LowerKind};
-use crate::reward::{speed_term, RewardTerms, RewardWindow};
+use crate::config::{EnvConfig, EnvError, FlowCount, LowerKind};
+use crate::reward::{speed_term, time_spent_term, RewardTerms, RewardWindow};
 use crate::spaces::BoxSpace;
 
 /// Builds the HV predictor of a new run's MPC.
@@ -37,6 +37,8 @@ struct Episode {
     window: RewardWindow,
     passed: u64,
     misses: u64,
+    /// Vehicle-seconds spent so far ([`weave_sim::time_spent::TimeSpent::total_s`]).
+    spent_s: f64,
 }
 
 /// The upper-level environment.
@@ -121,7 +123,9 @@ impl UpperEnv {
         let c = sim.counters();
         let road = sim.road();
         let window = RewardWindow::new(self.config.upper.history, self.config.upper.period_s, road.lanes);
-        self.episode = Some(Episode { sim, controller, window, passed: c.passed_weaving_end, misses: c.misses });
+        let spent_s = sim.time_spent().total_s();
+        self.episode =
+            Some(Episode { sim, controller, window, passed: c.passed_weaving_end, misses: c.misses, spent_s });
         Ok(observation)
     }
 
@@ -133,20 +137,30 @@ impl UpperEnv {
             return Err(EnvError::NotRunning);
         }
         ep.controller.set_action(action, cells)?;
+        let mut stepped = 0u64;
         for _ in 0..every {
             if ep.sim.finished() {
                 break;
             }
             ep.sim.step(&mut ep.controller);
+            stepped += 1;
         }
         let c = ep.sim.counters();
         let (passed, misses) = (c.passed_weaving_end - ep.passed, c.misses - ep.misses);
         (ep.passed, ep.misses) = (c.passed_weaving_end, c.misses);
+        let spent_s = ep.sim.time_spent().total_s();
+        let step_s = stepped as f64 * ep.sim.spec().dt_s;
+        let counted = match self.config.reward.flow {
+            FlowCount::Exits => passed,
+            FlowCount::CorrectExits => passed - misses,
+        };
         let terms = RewardTerms {
             speed: speed_term(ep.sim.road(), ep.sim.vehicles()),
-            flow: ep.window.push(passed, q_max),
+            flow: ep.window.push(counted, q_max),
             miss: misses as f64,
+            time_spent: time_spent_term(spent_s - ep.spent_s, step_s),
         };
+        ep.spent_s = spent_s;
         let observation = ep.controller.observe(&ep.sim.view());
         Ok(StepOutcome { observation, reward: terms.total(&self.config.reward), terms, done: ep.sim.finished() })
     }

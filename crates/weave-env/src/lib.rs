@@ -27,7 +27,7 @@ pub mod env;
 pub mod reward;
 pub mod spaces;
 
-pub use config::{EnvConfig, EnvError, LowerKind, RewardConfig};
+pub use config::{EnvConfig, EnvError, FlowCount, LowerKind, RewardConfig};
 pub use env::{PredictorFactory, StepOutcome, UpperEnv};
 pub use reward::{RewardTerms, RewardWindow};
 pub use spaces::BoxSpace;

@@ -3,7 +3,7 @@
 
 use weave_control::ConstantVelocity;
 use weave_env::reward::speed_term;
-use weave_env::{EnvConfig, PredictorFactory, RewardWindow, UpperEnv};
+use weave_env::{EnvConfig, FlowCount, PredictorFactory, RewardWindow, UpperEnv};
 use weave_sim::spec::InitialVehicleSpec;
 use weave_sim::ScenarioSpec;
 
@@ -85,7 +85,19 @@ fn the_reward_terms_follow_their_definitions_on_a_scripted_case() {
         veh(0, 200.0, 25.0, "offramp"),
     ]);
     let vf = spec.road.speed_limit_kmh / 3.6;
-    let cfg = EnvConfig::default();
+    // By default the flow term counts correct exits only: the missed passage earns nothing.
+    let mut env = UpperEnv::new(spec.clone(), EnvConfig::default(), cv()).unwrap();
+    env.reset(3, 0.0).unwrap();
+    let o = env.step(&vec![0.0; 300]).unwrap();
+    assert_eq!(o.terms.miss, 1.0);
+    assert_eq!(o.terms.flow, 0.0, "a miss is no correct exit");
+    // Three vehicles on the road and none queued during the whole 1 s step: 3 / 100.
+    assert!((o.terms.time_spent - 0.03).abs() < 1e-12, "{}", o.terms.time_spent);
+    assert!((o.reward - (o.terms.speed - 2.0 * o.terms.miss)).abs() < 1e-12, "the time-spent weight is 0");
+    // The paper's literal term counts every passage.
+    let mut cfg = EnvConfig::default();
+    cfg.reward.flow = FlowCount::Exits;
+    cfg.reward.time_spent_weight = -1.0;
     let mut env = UpperEnv::new(spec, cfg, cv()).unwrap();
     env.reset(3, 0.0).unwrap();
     let o = env.step(&vec![0.0; 300]).unwrap();
@@ -98,7 +110,7 @@ fn the_reward_terms_follow_their_definitions_on_a_scripted_case() {
     assert_eq!(in_zone.len(), 2);
     assert!((o.terms.speed - in_zone.iter().sum::<f64>() / 2.0).abs() < 1e-12);
     assert!((o.terms.speed - speed_term(sim.road(), sim.vehicles())).abs() < 1e-12);
-    assert!((o.reward - (o.terms.speed + o.terms.flow - 2.0 * o.terms.miss)).abs() < 1e-12);
+    assert!((o.reward - (o.terms.speed + o.terms.flow - 2.0 * o.terms.miss - o.terms.time_spent)).abs() < 1e-12);
     // No further passage: the flow averages over the two steps so far.
     let o2 = env.step(&vec![0.0; 300]).unwrap();
     assert_eq!(o2.terms.miss, 0.0);

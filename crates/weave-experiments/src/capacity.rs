@@ -8,6 +8,10 @@
 //! - discharge D = mean of E(q) over the levels at which a queue persists (at least
 //!   `queue_min` vehicles still wait at the entrances at the end): the sustained outflow of the
 //!   congested section, below C by the capacity drop.
+//!
+//! For the paired comparison each seed gets its own capacity C_s = max_q of that seed's exit flow
+//! (and likewise of its correct-exit flow); the table gives each benchmark's paired difference of
+//! C_s from the MPC at the same rate and from HDM at 0 % ([`crate::stats::Paired`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -19,7 +23,7 @@ use crate::report::{cell, column, listed, read_csv, text_column, write_csv, Sect
 use crate::runner::RunResult;
 use crate::setup::Overrides;
 use crate::spec::ExperimentSpec;
-use crate::stats::mean_sd;
+use crate::stats::{mean_sd, Paired};
 
 /// E(q) and the mean final queue of one benchmark at one penetration rate, per demand level.
 #[derive(Clone, Debug)]
@@ -72,6 +76,57 @@ pub(crate) fn curve(results: &[RunResult], b: Benchmark, p: f64, setting: Option
         })
         .collect();
     Curve { benchmark: b, penetration: p, cells_per_lane: setting.and_then(|o| o.cells_per_lane), levels }
+}
+
+/// (seed, C_s): per seed, the largest value of `key` over the demand levels of `b` at rate `p`.
+pub fn seed_capacities(results: &[RunResult], b: Benchmark, p: f64, key: &str) -> Vec<(u64, f64)> {
+    let mut by_seed: std::collections::BTreeMap<u64, f64> = std::collections::BTreeMap::new();
+    for r in results.iter().filter(|r| {
+        r.spec.benchmark == b && (r.spec.penetration - p).abs() < 1e-9 && r.spec.overrides.demand_veh_h.is_some()
+    }) {
+        let x = r.num(key);
+        if x.is_finite() {
+            let c = by_seed.entry(r.spec.seed).or_insert(f64::NEG_INFINITY);
+            *c = c.max(x);
+        }
+    }
+    by_seed.into_iter().collect()
+}
+
+/// The markdown table of the paired differences of the per-seed capacities.
+fn paired_capacity_table(results: &[RunResult], cells: &[(Benchmark, f64)]) -> String {
+    let keys = ["exit_flow_veh_per_lane_h", "correct_exit_flow_veh_per_lane_h"];
+    let mut body = String::new();
+    for &(b, p) in cells.iter().filter(|c| c.0.not_built().is_none()) {
+        let mut line = format!("| {b} | {:.0} % |", 100.0 * p);
+        let mut any = false;
+        for reference in [(Benchmark::Mpc, p), (Benchmark::Hdm, 0.0)] {
+            for key in keys {
+                let d = if reference == (b, p) {
+                    None
+                } else {
+                    let ours = seed_capacities(results, b, p, key);
+                    Paired::of(&ours, &seed_capacities(results, reference.0, reference.1, key))
+                };
+                any |= d.is_some();
+                let text = d.map(|d| crate::comparison::cell_text(&d, &crate::measures::EXIT_FLOW));
+                let _ = write!(line, " {} |", text.unwrap_or_else(|| "-".into()));
+            }
+        }
+        if any {
+            body.push_str(&line);
+            body.push('\n');
+        }
+    }
+    if body.is_empty() {
+        return body;
+    }
+    "\nPaired difference of the per-seed capacity (the largest exit flow over the levels on each \
+     seed; and of the correct-exit flow) from the MPC at the same rate and from HDM at 0 %: mean \
+     [95 % interval], a tie where the interval contains 0.\n\n\
+     | benchmark | penetration | vs MPC: capacity | vs MPC: correct-exit capacity | vs HDM: capacity | vs HDM: correct-exit capacity |\n|---|---|---|---|---|---|\n"
+        .to_string()
+        + &body
 }
 
 pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<Section> {
@@ -149,6 +204,7 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
             dis.map(|x| format!("{x:.0}")).unwrap_or("no queue".into())
         );
     }
+    md.push_str(&paired_capacity_table(results, &cells));
     let cap_csv = dir.join("capacity.csv");
     write_csv(
         &cap_csv,

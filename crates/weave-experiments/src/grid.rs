@@ -47,7 +47,10 @@ impl RunSpec {
         if let Some(t) = o.upper_period_s {
             k.push_str(&format!("-t{t}"));
         }
-        if self.settings != ControllerSettings::default() {
+        // Compared as TOML, what the key hashes: a setting left out of it (a test-only one) does
+        // not change the key.
+        let toml_of = |s: &ControllerSettings| toml::to_string(s).unwrap_or_default();
+        if toml_of(&self.settings) != toml_of(&ControllerSettings::default()) {
             // Settings other than the defaults: the first 12 hex digits of the sha256 of their
             // TOML, so that two experiments with the same settings share runs.
             let text = toml::to_string(&self.settings).unwrap_or_default();

@@ -20,12 +20,15 @@
 //! every table as "not built" ([`benchmarks::Benchmark::not_built`]).
 
 pub mod benchmark_table;
+pub mod behaviour;
 pub mod benchmarks;
+pub mod comparison;
 pub mod capacity;
 pub mod cost;
 pub mod diagrams;
 pub mod error;
 pub mod grid;
+pub mod measures;
 pub mod paper;
 pub mod plot;
 pub mod predictor_accuracy;

@@ -38,23 +38,10 @@ pub struct ReproduceSummary {
     pub wall_s: f64,
 }
 
-/// The columns of each experiment's `runs.csv`, one row per run.
-pub const RUNS_HEADER: [&str; 14] = [
-    "benchmark",
-    "penetration",
-    "seed",
-    "scenario",
-    "duration_s",
-    "demand_veh_h",
-    "cells_per_lane",
-    "run",
-    "space_mean_speed_kmh",
-    "exit_flow_veh_per_lane_h",
-    "misses",
-    "misses_cav",
-    "collisions",
-    "queued_end",
-];
+/// The columns of each experiment's `runs.csv` that name the run; its metrics
+/// ([`crate::measures::RUN_COLUMNS`]) follow.
+pub const RUNS_HEADER: [&str; 8] =
+    ["benchmark", "penetration", "seed", "scenario", "duration_s", "demand_veh_h", "cells_per_lane", "run"];
 
 fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<()> {
     let opt = |x: Option<f64>| x.map(cell).unwrap_or_default();
@@ -62,7 +49,7 @@ fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<()> {
         .iter()
         .map(|r| {
             let o = &r.spec.overrides;
-            vec![
+            let mut row = vec![
                 r.spec.benchmark.name().into(),
                 format!("{}", r.spec.penetration),
                 r.spec.seed.to_string(),
@@ -71,16 +58,13 @@ fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<()> {
                 opt(o.demand_veh_h),
                 o.cells_per_lane.map(|c| c.to_string()).unwrap_or_default(),
                 r.spec.key(),
-                cell(r.num("space_mean_speed_kmh")),
-                cell(r.num("exit_flow_veh_per_lane_h")),
-                cell(r.num("misses")),
-                cell(r.num("misses_cav")),
-                cell(r.num("collisions")),
-                cell(r.num("queued_end")),
-            ]
+            ];
+            row.extend(crate::measures::RUN_COLUMNS.iter().map(|k| cell(r.num(k))));
+            row
         })
         .collect();
-    write_csv(path, &RUNS_HEADER, &rows)
+    let header: Vec<&str> = RUNS_HEADER.iter().chain(crate::measures::RUN_COLUMNS.iter()).copied().collect();
+    write_csv(path, &header, &rows)
 }
 
 /// The experiments of `o.experiments` that `o` selects, as they will run.
@@ -111,7 +95,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
     let every = selected(&ReproduceOptions { only: None, ..o.clone() })?;
     std::fs::create_dir_all(&o.out).map_err(|e| ExperimentError::io(&o.out, e))?;
     let _lock = lock(&o.out)?;
-    let runner = Runner { root: o.out.clone(), jobs: o.jobs, progress: o.progress, predictor: o.predictor.clone() };
+    let runner = Runner::new(&o.out, o.jobs, o.progress, &o.predictor);
     // Experiments share runs (the hour's table and its diagrams): count each run once.
     let mut keys: Vec<String> = chosen.iter().flat_map(runs_of).map(|r| r.key()).collect();
     keys.sort();
@@ -227,7 +211,7 @@ pub fn adopt(o: &ReproduceOptions) -> Result<usize> {
 
 /// A runner that only reads the output folder.
 fn reader(o: &ReproduceOptions) -> Runner {
-    Runner { root: o.out.clone(), jobs: 1, progress: false, predictor: o.predictor.clone() }
+    Runner::new(&o.out, 1, false, &o.predictor)
 }
 
 /// The costs of the finished runs of every experiment of the folder, whatever `o.only` says:

@@ -6,9 +6,10 @@
 //! one this build computes for it ([`Runner::fingerprint`]): the run's key, the resolved
 //! scenario, the settings of its controller with every default filled in, the HV predictor's
 //! weights and, for a trained upper level, the policy's card (which names its weights by their
-//! sha256 and holds the lower level it was trained on). So a changed default, a retrained policy
-//! or another predictor makes the run again instead of reusing it; a change of the code that
-//! keeps every setting is not seen. A run folder without a fingerprint (made before they existed)
+//! sha256 and holds the lower level it was trained on), and the behaviour digests of the
+//! simulator and of the run's controller ([`crate::behaviour`]). So a changed default, a retrained
+//! policy, another predictor or a code change that changes what the simulator or the controller
+//! does makes the run again instead of reusing it. A run folder without a fingerprint (made before they existed)
 //! counts as stale; [`Runner::adopt`] stamps such folders when they are known to match this build.
 
 use std::path::{Path, PathBuf};
@@ -20,6 +21,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::Value;
 use weave_sim::Simulation;
 
+use crate::behaviour::{DigestCache, Subject};
 use crate::error::{ExperimentError, Result};
 use crate::grid::RunSpec;
 use crate::setup;
@@ -36,9 +38,14 @@ pub struct RunResult {
 }
 
 impl RunResult {
-    /// Metric `key` of `metrics.json` as a number (NaN when absent or not a number).
+    /// Metric `key` of `metrics.json` as a number, a flag as 0 or 1 (NaN when absent, null or
+    /// not a number: a run made before the metric existed).
     pub fn num(&self, key: &str) -> f64 {
-        self.metrics.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN)
+        match self.metrics.get(key) {
+            Some(Value::Bool(b)) => f64::from(u8::from(*b)),
+            Some(v) => v.as_f64().unwrap_or(f64::NAN),
+            None => f64::NAN,
+        }
     }
 }
 
@@ -59,9 +66,17 @@ pub struct Runner {
     pub progress: bool,
     /// HV predictor of the MPC runs: `evolve` (the shipped model) or `cv`.
     pub predictor: String,
+    /// The behaviour digests computed so far (shared by clones).
+    pub digests: DigestCache,
 }
 
 impl Runner {
+    /// A runner writing under `root`, `jobs` runs at once, with the MPC runs' HV predictor
+    /// `predictor` (`evolve` or `cv`).
+    pub fn new(root: impl Into<PathBuf>, jobs: usize, progress: bool, predictor: &str) -> Self {
+        Self { root: root.into(), jobs, progress, predictor: predictor.into(), digests: DigestCache::default() }
+    }
+
     pub fn run_dir(&self, r: &RunSpec) -> PathBuf {
         self.root.join("runs").join(r.key())
     }
@@ -99,11 +114,23 @@ impl Runner {
         } else if name.starts_with("hlc") {
             lines.push(format!("hlc = {}", toml_sha(&r.settings.hlc, r)?));
         }
-        if setup::BILEVEL_CONTROLLERS.contains(&name) {
-            let dir = self.policy_dir(r)?.unwrap_or_else(|| setup::shipped_policy_dir(name));
+        let bilevel = setup::BILEVEL_CONTROLLERS.contains(&name);
+        let policy = if bilevel { self.policy_dir(r)? } else { None };
+        if bilevel {
+            let dir = policy.clone().unwrap_or_else(|| setup::shipped_policy_dir(name));
             let path = dir.join(weave_rl::store::CARD);
             let card = std::fs::read(&path).map_err(|e| ExperimentError::io(&path, e))?;
             lines.push(format!("policy = {}", sha(&card)));
+        }
+        let subject = |controller: &str| Subject {
+            controller: controller.into(),
+            settings: r.settings,
+            predictor: self.predictor.clone(),
+            policy: policy.clone(),
+        };
+        lines.push(format!("behaviour.sim = {}", self.digests.digest(&subject("hdm"))?));
+        if name != "hdm" {
+            lines.push(format!("behaviour.{name} = {}", self.digests.digest(&subject(name))?));
         }
         Ok(lines.join("\n") + "\n")
     }

@@ -1,5 +1,6 @@
 //! The runner's fingerprints: a finished run is reused only while this build would make it the
-//! same way; a changed scenario, another predictor or a folder without a fingerprint is made again.
+//! same way; a changed scenario, another predictor, a changed behaviour or a folder without a
+//! fingerprint is made again.
 
 use std::path::PathBuf;
 
@@ -38,7 +39,7 @@ fn a_run_is_reused_only_while_its_fingerprint_holds() {
     let scenario = root.join("peak.toml");
     let peak = toml::to_string(&weave_experiments::setup::scenario("basel-peak").unwrap()).unwrap();
     std::fs::write(&scenario, &peak).unwrap();
-    let runner = Runner { root: root.join("out"), jobs: 1, progress: false, predictor: "cv".into() };
+    let runner = Runner::new(root.join("out"), 1, false, "cv");
     let r = mpc_run(&scenario);
     let dir = runner.run_dir(&r);
 
@@ -74,5 +75,45 @@ fn a_run_is_reused_only_while_its_fingerprint_holds() {
     std::fs::write(dir.join(FINGERPRINT), "run = something else\n").unwrap();
     assert_eq!(runner.adopt(std::slice::from_ref(&r)).unwrap(), 0);
     assert!(!runner.is_finished(&r));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_behaviour_change_that_keeps_every_setting_makes_a_finished_run_stale() {
+    // An HLC-L run; then the same run with the controller's test-only speed offset, which
+    // changes what the CAVs do but not the settings' TOML, as a code change would.
+    let root = temp_dir("behaviour");
+    let runner = Runner::new(root.join("out"), 1, false, "cv");
+    let r = RunSpec {
+        scenario: "basel-peak".into(),
+        benchmark: Benchmark::HlcL,
+        penetration: 0.5,
+        seed: 101,
+        overrides: Overrides {
+            penetration: Some(0.5),
+            duration_s: Some(10.0),
+            warmup_s: Some(0.0),
+            ..Default::default()
+        },
+        settings: Default::default(),
+    };
+    runner.run(std::slice::from_ref(&r)).unwrap();
+    assert!(runner.is_finished(&r));
+    let recorded = std::fs::read_to_string(runner.run_dir(&r).join(FINGERPRINT)).unwrap();
+    assert!(recorded.contains("behaviour.sim = ") && recorded.contains("behaviour.hlc-l = "), "{recorded}");
+
+    let mut changed = r.clone();
+    changed.settings.hlc.idm.test_speed_offset_mps = 1.0;
+    assert_eq!(changed.key(), r.key(), "the test-only setting is not part of the key");
+    assert_eq!(runner.run_dir(&changed), runner.run_dir(&r));
+    let now = runner.fingerprint(&changed).unwrap();
+    let line = |f: &str, k: &str| f.lines().find(|l| l.starts_with(k)).map(String::from);
+    assert_eq!(line(&now, "hlc = "), line(&recorded, "hlc = "), "the settings' digest is unchanged");
+    assert_eq!(line(&now, "behaviour.sim"), line(&recorded, "behaviour.sim"), "the simulator is unchanged");
+    assert_ne!(line(&now, "behaviour.hlc-l"), line(&recorded, "behaviour.hlc-l"));
+    assert!(runner.has_metrics(&changed) && !runner.is_finished(&changed), "a run of another behaviour was reused");
+    let (_, counts) = runner.run(std::slice::from_ref(&changed)).unwrap();
+    assert_eq!((counts.made, counts.found), (1, 0));
+    assert!(runner.is_finished(&changed) && !runner.is_finished(&r));
     let _ = std::fs::remove_dir_all(&root);
 }

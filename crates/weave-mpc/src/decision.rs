@@ -33,6 +33,8 @@ pub struct Plan {
     pub cost: f64,
     /// Largest constraint violation of the returned QP solution.
     pub violation: f64,
+    /// Largest safety slack of the plan over the horizon [m]: how far it relaxes a safe distance.
+    pub max_slack: f64,
 }
 
 /// What one decision did.
@@ -81,7 +83,9 @@ pub fn decide(
 
 fn extract(x: &[f64], lay: &Layout, target_lane: Option<u8>, cost: f64, violation: f64) -> Plan {
     let h = lay.horizon;
+    let slacks = lay.slack(1, 0, 0)..lay.slack(1, 0, 0) + 9 * lay.neighbours * h;
     Plan {
+        max_slack: x[slacks].iter().fold(0.0, |m, &s| m.max(s)),
         states: (1..=h).map(|t| std::array::from_fn(|i| x[lay.x(t, i)])).collect(),
         inputs: (0..h).map(|t| [x[lay.u(t, 0)], x[lay.u(t, 1)]]).collect(),
         target_lane,

@@ -11,8 +11,10 @@
 //! | TTD | sum over steps and zone vehicles of v_i dt (distance travelled) | m |
 //! | TTS | sum over steps and zone vehicles of dt (time spent) | s |
 //! | N | passages of x = L in the window | veh |
+//! | N_c | of those, on the destination lane | veh |
 //!
-//! speed = 3.6 TTD / TTS [km/h]; exit flow = N / (W / 3600) / lanes [veh/(lane h)], the
+//! speed = 3.6 TTD / TTS [km/h]; exit flow = N / (W / 3600) / lanes [veh/(lane h)] (the
+//! correct-exit flow likewise of N_c), the
 //! definitions of the run's `metrics.json` restricted to the window (the run's TTD clips each
 //! step's path at the zone borders; here a step counts wholly when it starts in the zone).
 //!
@@ -63,6 +65,7 @@ struct StepMeasures {
     ttd: f64,
     tts: f64,
     passages: u32,
+    correct: u32,
 }
 
 /// Turns the steps of a run into a [`Replay`].
@@ -152,6 +155,8 @@ impl ReplayBuilder {
                         m.passages += 1;
                         if miss {
                             self.misses += 1;
+                        } else {
+                            m.correct += 1;
                         }
                     }
                     miss
@@ -171,11 +176,13 @@ impl ReplayBuilder {
         self.window_sum.ttd += m.ttd;
         self.window_sum.tts += m.tts;
         self.window_sum.passages += m.passages;
+        self.window_sum.correct += m.correct;
         if self.window.len() > self.window_steps {
             let old = self.window.pop_front().expect("non-empty");
             self.window_sum.ttd -= old.ttd;
             self.window_sum.tts -= old.tts;
             self.window_sum.passages -= old.passages;
+            self.window_sum.correct -= old.correct;
         }
         let emit = self.steps.is_multiple_of(self.every_steps);
         self.steps += 1;
@@ -212,7 +219,9 @@ impl ReplayBuilder {
         f.has_cell_values.push(cells.is_some());
         let s = self.window_sum;
         f.speed_kmh.push(if s.tts > 0.0 { 3.6 * s.ttd / s.tts } else { 0.0 });
-        f.exit_flow_veh_per_lane_h.push(f64::from(s.passages) / (window_s / 3600.0) / f64::from(road.lanes));
+        let per_lane_h = |n: u32| f64::from(n) / (window_s / 3600.0) / f64::from(road.lanes);
+        f.exit_flow_veh_per_lane_h.push(per_lane_h(s.passages));
+        f.correct_exit_flow_veh_per_lane_h.push(per_lane_h(s.correct));
         f.misses.push(self.misses);
         Ok(())
     }

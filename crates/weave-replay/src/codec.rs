@@ -73,6 +73,13 @@ impl ReplayHeader {
                 return Err(ReplayError::Data(format!("`{name}` has {len} entries, `frames.time_s` {n}")));
             }
         }
+        // Absent in files written before it existed; otherwise one entry per frame.
+        let correct = f.correct_exit_flow_veh_per_lane_h.len();
+        if correct != 0 && correct != n {
+            return Err(ReplayError::Data(format!(
+                "`frames.correct_exit_flow_veh_per_lane_h` has {correct} entries, `frames.time_s` {n}"
+            )));
+        }
         let mut offsets = Vec::with_capacity(n + 1);
         let mut at = 0usize;
         for k in 0..n {

@@ -110,6 +110,10 @@ pub struct FrameIndex {
     pub speed_kmh: Vec<f64>,
     /// Passages of the weaving-zone end over the last `live_window_s`, per lane [veh/(lane h)].
     pub exit_flow_veh_per_lane_h: Vec<f64>,
+    /// Of those, the passages on the destination lane (the exit flow less the misses)
+    /// [veh/(lane h)]; empty in files written before it existed.
+    #[serde(default)]
+    pub correct_exit_flow_veh_per_lane_h: Vec<f64>,
     /// Misses since the start of the replay.
     pub misses: Vec<u64>,
 }

@@ -88,6 +88,7 @@ fn live_speed_and_exit_flow_match_a_hand_computed_case() {
     assert!((h.frames.exit_flow_veh_per_lane_h[2] - 1.0 / (1.5 / 3600.0) / 3.0).abs() < 1e-9);
     assert!((h.frames.exit_flow_veh_per_lane_h[3] - 800.0).abs() < 1e-9);
     assert_eq!(h.frames.misses, vec![0, 0, 0, 0], "a mainline car on lane 1 reached its lane");
+    assert_eq!(h.frames.correct_exit_flow_veh_per_lane_h, h.frames.exit_flow_veh_per_lane_h, "no miss");
 }
 
 #[test]
@@ -101,6 +102,10 @@ fn a_vehicle_past_the_zone_end_outside_its_lane_is_a_miss_once() {
     b.push_step(1.0, &[car(5, 0, 540.0, 10.0, flags::OFF_RAMP)], None).unwrap();
     let replay = b.finish();
     assert_eq!(replay.header.frames.misses, vec![0, 1, 1], "car 6 was past L before the replay began");
+    // The miss counts in the exit flow but not in the correct-exit flow.
+    let f = &replay.header.frames;
+    assert!(f.exit_flow_veh_per_lane_h[1] > 0.0);
+    assert_eq!(f.correct_exit_flow_veh_per_lane_h, vec![0.0, 0.0, 0.0]);
     let o = replay.offsets().unwrap();
     let f0 = replay.frame(&o, 0);
     assert_eq!(f0.vehicles[1].flags & flags::MISSED, flags::MISSED, "car 6 is still shown as missed");

@@ -52,13 +52,20 @@ pub struct CapacityDrop {
     pub congested_minutes: usize,
 }
 
-/// Find the breakdown and the capacity drop, if the run broke down.
-pub fn capacity_drop(rows: &[AggregateRow]) -> Option<CapacityDrop> {
-    if rows.len() < SMOOTH_MINUTES {
-        return None;
-    }
-    // Trailing moving average of the speed, weighted by the time spent (Edie over 5 minutes).
-    let smooth: Vec<f64> = (0..rows.len())
+/// Whether and when a run broke down (the per-run flag of the benchmark tables).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Breakdown {
+    /// Start of the first minute whose averaged speed is below the threshold [s since the end of
+    /// the warm-up].
+    pub time_s: f64,
+    /// Minutes whose averaged speed is below the threshold.
+    pub congested_minutes: usize,
+}
+
+/// Trailing moving average of the speed over `SMOOTH_MINUTES` minutes (fewer at the start),
+/// weighted by the time spent (Edie over the window) [km/h]; infinite for an empty zone.
+pub fn smoothed_speed(rows: &[AggregateRow]) -> Vec<f64> {
+    (0..rows.len())
         .map(|m| {
             let w = &rows[m.saturating_sub(SMOOTH_MINUTES - 1)..=m];
             let tts: f64 = w.iter().map(|r| r.density_veh_km_lane).sum();
@@ -69,7 +76,28 @@ pub fn capacity_drop(rows: &[AggregateRow]) -> Option<CapacityDrop> {
                 f64::INFINITY
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The breakdown flag of a run: the first minute at which the averaged zone speed
+/// ([`smoothed_speed`]) falls below `BREAKDOWN_SPEED_KMH`, looking from the first full window
+/// (minute `SMOOTH_MINUTES - 1`; the last minute of a shorter run, over the whole run), and how
+/// many minutes from there are below it. Unlike [`capacity_drop`] it needs no minutes before the
+/// breakdown and counts a short congested period too, so it also flags a 10-minute run.
+pub fn breakdown(rows: &[AggregateRow]) -> Option<Breakdown> {
+    let first = (SMOOTH_MINUTES - 1).min(rows.len().checked_sub(1)?);
+    let smooth = smoothed_speed(rows);
+    let slow: Vec<usize> = (first..rows.len()).filter(|&m| smooth[m] < BREAKDOWN_SPEED_KMH).collect();
+    let &b = slow.first()?;
+    Some(Breakdown { time_s: rows[b].t_start_s, congested_minutes: slow.len() })
+}
+
+/// Find the breakdown and the capacity drop, if the run broke down.
+pub fn capacity_drop(rows: &[AggregateRow]) -> Option<CapacityDrop> {
+    if rows.len() < SMOOTH_MINUTES {
+        return None;
+    }
+    let smooth = smoothed_speed(rows);
     let fast = |m: usize| smooth[m] >= BREAKDOWN_SPEED_KMH;
     // Recovery: the first minute from which the averaged speed stays above the threshold for
     // `RECOVERY_MINUTES` (or to the end of the run), so that a short lull inside a congested

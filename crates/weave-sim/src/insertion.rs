@@ -122,6 +122,7 @@ impl Simulation {
             arrival_time: a.time,
             script,
             left_weaving_zone: x >= self.road.weaving_end,
+            steps_driven: 0,
         });
         self.next_id += 1;
     }

@@ -21,7 +21,9 @@
 //! | [`collision`] | rectangle overlap test |
 //! | [`detectors`] | Edie aggregates, cumulative counts, cell state |
 //! | [`metrics`] | run metrics (Edie), weaving vehicles and miss share |
-//! | [`capacity`] | breakdown and capacity-drop estimate |
+//! | [`capacity`] | breakdown flag and capacity-drop estimate |
+//! | [`time_spent`] | total time spent and delay over the road and the origin queues |
+//! | [`safety`] | surrogate safety and comfort: time-to-collision, hard braking, jerk |
 //! | [`sim`] | the step pipeline and its phase order |
 //! | `insertion` | initial vehicles and insertion of queue heads at the road start |
 //! | [`scripted`] | vehicles on a prescribed speed profile |
@@ -45,10 +47,12 @@ pub mod metrics;
 pub mod mobil;
 pub mod output;
 pub mod rng;
+pub mod safety;
 pub mod road;
 pub mod scripted;
 pub mod sim;
 pub mod spec;
+pub mod time_spent;
 pub mod validate;
 pub mod vehicle;
 

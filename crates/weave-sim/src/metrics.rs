@@ -7,20 +7,29 @@
 //! |---|---|---|
 //! | space-mean speed | TTD / TTS over A (all vehicles, HVs and CAVs) | km/h |
 //! | exit flow | passages of the centre of gravity over x = L during [0, T], / (T n) | veh/(lane h) |
+//! | correct-exit flow | the passages of those on their destination lane (the exit flow less the misses), / (T n) | veh/(lane h) |
 //! | misses | passages over x = L outside the destination lane | veh |
 //! | weaving vehicles | passages over x = L of the two weaving movements (mainline to off-ramp, on-ramp to mainline): the vehicles that needed at least one change across the lane 0/1 border | veh |
 //! | miss share | misses / weaving vehicles | - |
+//! | total time spent, delay | over the whole road and the origin queues ([`crate::time_spent`]) | veh h |
+//! | breakdown | whether the 5-minute averaged zone speed fell below 60 km/h, when, and for how many minutes ([`crate::capacity::breakdown`]) | - |
+//! | surrogate safety | time-to-collision shares, hard braking, CAV jerk ([`crate::safety`]) | - |
 //!
 //! The exit flow counts every vehicle that leaves the weaving zone, whichever exit it takes
 //! (the off-ramp continues lane 0, the mainline lanes 1 and 2), divided by the three lanes of the
 //! zone. This is the paper's "exit flow of the weaving section" per lane, the quantity its reward
-//! normalises by q_max = 1800 veh/(lane h).
+//! normalises by q_max = 1800 veh/(lane h). A controller can raise it by letting weaving vehicles
+//! drive past their exits (a miss leaves the zone too and keeps the lanes flowing); the
+//! correct-exit flow counts only the vehicles that leave on their destination, and is the flow a
+//! comparison should rank by.
 
 use serde::Serialize;
 
-use crate::capacity::{capacity_drop, CapacityDrop};
+use crate::capacity::{breakdown, capacity_drop, CapacityDrop};
 use crate::controller::Controller;
+use crate::safety::SafetySummary;
 use crate::sim::{CollisionEvent, Simulation};
+use crate::time_spent::TimeSpentSummary;
 
 /// Everything written to `metrics.json`.
 #[derive(Clone, Debug, Serialize)]
@@ -35,6 +44,12 @@ pub struct Metrics {
     pub space_mean_speed_kmh: f64,
     /// Passages of the weaving-zone end per hour and lane over the measured period.
     pub exit_flow_veh_per_lane_h: f64,
+    /// Passages of the weaving-zone end on the destination lane per hour and lane over the
+    /// measured period (the exit flow less the misses).
+    pub correct_exit_flow_veh_per_lane_h: f64,
+    /// Total time spent, distance and delay over the road and the origin queues.
+    #[serde(flatten)]
+    pub time_spent: TimeSpentSummary,
     /// Misses in the measured period.
     pub misses: u64,
     /// Misses of HVs (human-driven and scripted) in the measured period.
@@ -62,6 +77,15 @@ pub struct Metrics {
     /// so that metrics.json is the same bytes for the same seed.
     #[serde(skip)]
     pub wall_seconds: f64,
+    /// Whether the 5-minute averaged zone speed fell below 60 km/h ([`crate::capacity::breakdown`]).
+    pub breakdown: bool,
+    /// Start of the first such minute [s since the end of the warm-up] (null without one).
+    pub breakdown_time_s: Option<f64>,
+    /// Minutes with the averaged zone speed below 60 km/h.
+    pub congested_minutes: u64,
+    /// Surrogate safety and comfort measures.
+    #[serde(flatten)]
+    pub safety: SafetySummary,
     /// Capacity drop, when the run broke down.
     pub capacity: Option<CapacityDrop>,
     /// Controller-specific counters, written as top-level keys.
@@ -100,6 +124,8 @@ impl Simulation {
         tot.merge(&self.minute);
         let measured = self.time().max(0.0);
         let hours = measured / 3600.0;
+        let per_lane_h = |n: u64| if hours > 0.0 { n as f64 / hours / f64::from(self.road.lanes) } else { 0.0 };
+        let broke = breakdown(&self.aggregates);
         Metrics {
             scenario: self.spec.name.clone(),
             controller: controller.name().to_string(),
@@ -108,11 +134,9 @@ impl Simulation {
             duration_s: measured,
             warmup_s: self.spec.warmup_s,
             space_mean_speed_kmh: if tot.tts > 0.0 { tot.ttd / tot.tts * 3.6 } else { 0.0 },
-            exit_flow_veh_per_lane_h: if hours > 0.0 {
-                tot.exits as f64 / hours / f64::from(self.road.lanes)
-            } else {
-                0.0
-            },
+            exit_flow_veh_per_lane_h: per_lane_h(tot.exits),
+            correct_exit_flow_veh_per_lane_h: per_lane_h(tot.exits - tot.misses),
+            time_spent: self.time_spent.summary(),
             misses: tot.misses,
             misses_hv: tot.misses - tot.misses_cav,
             misses_cav: tot.misses_cav,
@@ -127,6 +151,10 @@ impl Simulation {
             queued_end: self.queued(),
             vehicle_updates: self.vehicle_updates,
             wall_seconds,
+            breakdown: broke.is_some(),
+            breakdown_time_s: broke.map(|b| b.time_s),
+            congested_minutes: broke.map_or(0, |b| b.congested_minutes as u64),
+            safety: self.safety.summary(),
             capacity: capacity_drop(&self.aggregates),
             controller_stats: controller.stats().into_iter().collect(),
             collision_events: self.events.clone(),

@@ -14,7 +14,12 @@
 //! 5. **Index**: the per-lane neighbour index is rebuilt.
 //! 6. **Insertion**: queue heads enter at the road start where it is safe (one per origin and step).
 //! 7. **Collisions**: rectangles that newly touch are recorded as collision events.
-//! 8. **Detectors**: cumulative counts and 1-minute aggregates are recorded.
+//! 8. **Detectors**: cumulative counts and 1-minute aggregates are recorded; in the measured
+//!    period, the time-to-collision of every vehicle to its leader ([`crate::safety`]).
+//!
+//! The integrate phase also counts, in the measured period, the time spent and delay on the road
+//! and in the origin queues ([`crate::time_spent`]) and the hard braking and jerk of the applied
+//! accelerations ([`crate::safety`]).
 
 use std::collections::{BTreeSet, VecDeque};
 
@@ -27,8 +32,10 @@ use crate::detectors::{AggregateRow, CellState, Counters, CumulativeRow, EdieAcc
 use crate::driver::human_command;
 use crate::index::LaneIndex;
 use crate::road::{Origin, Road};
+use crate::safety::{time_to_collision, SafetyAccumulator};
 use crate::scripted::scripted_command;
 use crate::spec::ScenarioSpec;
+use crate::time_spent::TimeSpent;
 use crate::vehicle::{Vehicle, VehicleKind};
 
 /// A collision: two rectangles that started to overlap.
@@ -76,6 +83,8 @@ pub struct Simulation {
     pub(crate) aggregates: Vec<AggregateRow>,
     pub(crate) minute: EdieAccumulator,
     pub(crate) total: EdieAccumulator,
+    pub(crate) time_spent: TimeSpent,
+    pub(crate) safety: SafetyAccumulator,
     pub(crate) vehicle_updates: u64,
     pub(crate) commands: Vec<Command>,
     pub(crate) cav_slots: Vec<usize>,
@@ -109,6 +118,8 @@ impl Simulation {
             aggregates: Vec::new(),
             minute: EdieAccumulator::default(),
             total: EdieAccumulator::default(),
+            time_spent: TimeSpent::default(),
+            safety: SafetyAccumulator::default(),
             vehicle_updates: 0,
             commands: Vec::new(),
             cav_slots: Vec::new(),
@@ -172,6 +183,15 @@ impl Simulation {
     pub fn queued(&self) -> u64 {
         (self.queues[0].len() + self.queues[1].len()) as u64
     }
+    /// Time spent and delay on the road and in the queues over the measured period so far.
+    pub fn time_spent(&self) -> TimeSpent {
+        self.time_spent
+    }
+    /// The arrivals of the run, drawn before it from the demand, driver and fleet streams (the
+    /// same for every controller at a seed and penetration rate).
+    pub fn arrivals(&self) -> &[Arrival] {
+        &self.arrivals
+    }
 
     /// The read-only view that controllers receive.
     pub fn view(&self) -> WorldView<'_> {
@@ -207,6 +227,9 @@ impl Simulation {
         self.insert();
         self.detect_collisions();
         self.record();
+        if self.time() > 0.0 {
+            self.measure_headways();
+        }
     }
 
     fn decide(&mut self, controller: &mut dyn Controller) {
@@ -250,12 +273,15 @@ impl Simulation {
         let f = &self.spec.fleet;
         let measuring = self.time() >= 0.0;
         let zone = self.road.weaving_end;
+        let v_free = self.road.speed_limit;
+        if measuring {
+            self.time_spent.add_queue(self.queued(), dt);
+        }
         for (v, c) in self.vehicles.iter_mut().zip(&self.commands) {
             let accel = if c.accel.is_finite() { c.accel.clamp(-f.max_brake, f.max_accel) } else { -f.max_brake };
             let steer = if c.steer.is_finite() { c.steer.clamp(-f.max_steer_rad, f.max_steer_rad) } else { 0.0 };
             let x0 = v.state.x;
             v.state = v.dims.bicycle.step(v.state, accel, steer, dt);
-            v.accel = accel;
             v.steer = steer;
             v.target_lane = c.target_lane.filter(|&t| t < self.road.lanes);
             v.requested_lane = if v.target_lane.is_some() {
@@ -265,7 +291,12 @@ impl Simulation {
             };
             if measuring {
                 self.minute.add_move(x0, v.state.x, dt, zone);
+                self.time_spent.add_move(v.state.x - x0, dt, v_free);
+                let previous = (v.steps_driven > 0).then_some(v.accel);
+                self.safety.add_accel(v.kind, previous, accel, dt);
             }
+            v.accel = accel;
+            v.steps_driven = v.steps_driven.saturating_add(1);
         }
         self.vehicle_updates += self.vehicles.len() as u64;
     }
@@ -324,6 +355,22 @@ impl Simulation {
             self.queues[q].push_back(a.clone());
             self.counters.arrived += 1;
             self.next_arrival += 1;
+        }
+    }
+
+    /// Phase 8, measured period: every vehicle's time-to-collision to the next vehicle ahead in
+    /// the index of its own lane ([`crate::safety`]).
+    fn measure_headways(&mut self) {
+        for lane in 0..self.road.lanes {
+            let l = self.index.lane(lane);
+            for (k, &f) in l.iter().enumerate() {
+                let follower = &self.vehicles[f as usize];
+                if follower.lane != lane {
+                    continue;
+                }
+                let ttc = l.get(k + 1).and_then(|&ld| time_to_collision(follower, &self.vehicles[ld as usize]));
+                self.safety.add_ttc(follower.kind, ttc);
+            }
         }
     }
 

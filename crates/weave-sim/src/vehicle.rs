@@ -76,6 +76,8 @@ pub struct Vehicle {
     pub script: Option<usize>,
     /// Set once the centre of gravity has passed the end of the weaving zone.
     pub left_weaving_zone: bool,
+    /// Steps integrated since the vehicle entered the road (its first step has no jerk).
+    pub steps_driven: u32,
 }
 
 impl Vehicle {

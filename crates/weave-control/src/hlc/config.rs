@@ -44,11 +44,17 @@ pub struct CavIdmSpec {
     pub comfort_decel: f64,
     /// Acceleration exponent delta [-] (4).
     pub delta: f64,
+    /// For tests only: added to the desired speed [m/s] (0). It is left out of the settings'
+    /// TOML, so a test can change the controller's behaviour the way a code change does, without
+    /// changing its settings (the behaviour digest of the experiment runner must notice).
+    #[serde(skip)]
+    #[doc(hidden)]
+    pub test_speed_offset_mps: f64,
 }
 
 impl Default for CavIdmSpec {
     fn default() -> Self {
-        Self { time_gap_s: 0.6, min_gap_m: 2.0, max_accel: 2.5, comfort_decel: 2.0, delta: 4.0 }
+        Self { time_gap_s: 0.6, min_gap_m: 2.0, max_accel: 2.5, comfort_decel: 2.0, delta: 4.0, test_speed_offset_mps: 0.0 }
     }
 }
 
@@ -56,7 +62,7 @@ impl CavIdmSpec {
     /// The IDM parameters with desired speed `v0` [m/s].
     pub fn params(&self, v0: f64) -> IdmParams {
         IdmParams {
-            desired_speed: v0,
+            desired_speed: v0 + self.test_speed_offset_mps,
             time_gap: self.time_gap_s,
             min_gap: self.min_gap_m,
             max_accel: self.max_accel,

@@ -292,8 +292,9 @@ impl Controller for MpcController {
             self.stats.add_decision(&d, us);
             debug_assert_eq!(cavs[k], job.slot);
             out[k] = match d.plan {
-                Some(Plan { states, inputs, target_lane, violation, .. }) => {
+                Some(Plan { states, inputs, target_lane, violation, max_slack, .. }) => {
                     self.stats.max_violation = self.stats.max_violation.max(violation);
+                    self.stats.add_slack(max_slack);
                     mem.plan = Some(states);
                     let request_lane = if target_lane.is_none() { job.request_lane } else { None };
                     let mut accel = inputs[0][0];

@@ -12,6 +12,12 @@ pub struct MpcStats {
     pub solves: u64,
     pub failures: u64,
     pub fallbacks: u64,
+    /// CAV decisions (one per CAV and step).
+    pub decisions: u64,
+    /// Decisions whose chosen plan relaxes a safe distance by more than `SLACK_USED_M`.
+    pub slack_decisions: u64,
+    /// Largest safety slack of any chosen plan [m].
+    pub max_slack: f64,
     /// Wall time of every QP solve [us].
     pub solve_us: Vec<f64>,
     /// Wall time of every CAV decision (all its QPs) [us].
@@ -37,6 +43,10 @@ pub struct MpcStats {
     pub predictor_unsupported_steps: u64,
 }
 
+/// A chosen plan whose largest safety slack exceeds this uses its slack [m] (the solvers'
+/// tolerances leave slacks of about 1e-6 m where none is needed).
+pub const SLACK_USED_M: f64 = 0.01;
+
 /// Names of the phases of [`MpcStats::phase_s`] in `timings.json` (`control_<name>_s`).
 pub const PHASES: [&str; 5] = ["predict", "exits", "options", "decisions", "commands"];
 
@@ -60,6 +70,13 @@ impl MpcStats {
         }
         self.solve_us.extend(&d.solve_us);
         self.decision_us.push(us);
+        self.decisions += 1;
+    }
+
+    /// Count the safety slack of a chosen plan [m].
+    pub(crate) fn add_slack(&mut self, max_slack: f64) {
+        self.slack_decisions += u64::from(max_slack > SLACK_USED_M);
+        self.max_slack = self.max_slack.max(max_slack);
     }
 
     /// Count one CAV's exit behaviour.
@@ -86,10 +103,14 @@ impl MpcStats {
 
     /// Counter (name, value) pairs for `metrics.json` (deterministic for a seed).
     pub fn to_pairs(&self) -> Vec<(String, f64)> {
+        let share = |n: u64, of: u64| if of > 0 { n as f64 / of as f64 } else { 0.0 };
         [
             ("mpc_solves".to_string(), self.solves as f64),
             ("mpc_failed_solves".into(), self.failures as f64),
             ("mpc_fallbacks".into(), self.fallbacks as f64),
+            ("mpc_fallback_share".into(), share(self.fallbacks, self.decisions)),
+            ("mpc_slack_decision_share".into(), share(self.slack_decisions, self.decisions)),
+            ("mpc_max_slack_m".into(), self.max_slack),
             ("mpc_max_violation".into(), self.max_violation),
             ("mpc_seeking_steps".into(), self.seeking_steps as f64),
             ("mpc_yielding_steps".into(), self.yielding_steps as f64),

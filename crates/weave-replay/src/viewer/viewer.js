@@ -296,6 +296,8 @@
       el("time").textContent = this.t.toFixed(1);
       el("speed").textContent = f.speed_kmh[state.k].toFixed(1);
       el("flow").textContent = f.exit_flow_veh_per_lane_h[state.k].toFixed(0);
+      const correct = f.correct_exit_flow_veh_per_lane_h || [];
+      el("correct").textContent = correct.length > state.k ? correct[state.k].toFixed(0) : "–";
       el("misses").textContent = String(f.misses[state.k]);
       el("count").textContent = String(state.vehicles.length);
       const scrub = el("scrub");
