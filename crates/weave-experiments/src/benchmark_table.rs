@@ -266,7 +266,8 @@ fn with_spread(x: Option<(f64, f64)>, runs: usize, base: Option<f64>, is_base: b
 
 fn markdown(e: &ExperimentSpec, rows: &[Row], results: &[RunResult], base: &Base) -> String {
     let seeds: Vec<String> = e.grid.seeds.iter().map(|s| s.to_string()).collect();
-    let spread = if e.grid.seeds.len() > 1 { "mean ± standard deviation over the seeds" } else { "one seed, no spread" };
+    let spread =
+        if e.grid.seeds.len() > 1 { "mean ± standard deviation over the seeds" } else { "one seed, no spread" };
     let mut md = format!(
         "Scenario `{}`{}, seeds {}: {spread}; in parentheses the improvement over HDM at 0 %. The \
          correct-exit flow counts only the vehicles that leave on their destination (the exit flow \
@@ -282,7 +283,7 @@ fn markdown(e: &ExperimentSpec, rows: &[Row], results: &[RunResult], base: &Base
             "; the paper's are for its hour of the Basel section (16:00-17:00), not for this scenario"
         }
     );
-    md.push_str("| penetration | benchmark | speed km/h | paper speed km/h | exit flow veh/(lane h) | paper exit flow | correct-exit flow veh/(lane h) | total time spent veh h | misses | CAV misses | miss share | breakdown share | collisions |\n");
+    md.push_str("| penetration | benchmark | speed km/h | paper speed km/h | exit flow veh/(lane h) | paper exit flow | correct-exit flow veh/(lane h) | total time spent (delay) veh h | misses | CAV misses | miss share | breakdown share | collisions |\n");
     md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let (ps0, pf0) = paper::benchmark(0.0, Benchmark::Hdm).expect("the paper's HDM row");
     for r in rows {
@@ -305,6 +306,8 @@ fn markdown(e: &ExperimentSpec, rows: &[Row], results: &[RunResult], base: &Base
             continue;
         }
         let is_base = r.benchmark == Benchmark::Hdm;
+        let delay = r.delay.map(|d| format!(" ({d:.1})")).unwrap_or_default();
+        let time_spent = with_spread(r.time_spent, r.runs, None, true, 1) + &delay;
         let _ = writeln!(
             md,
             "| {p} | {} | {} | {paper_speed} | {} | {paper_flow} | {} | {} | {} | {} | {} | {} | {} |",
@@ -312,7 +315,7 @@ fn markdown(e: &ExperimentSpec, rows: &[Row], results: &[RunResult], base: &Base
             with_spread(r.speed, r.runs, base.speed, is_base, 1),
             with_spread(r.exit_flow, r.runs, base.flow, is_base, 0),
             with_spread(r.correct_exit_flow, r.runs, base.correct_flow, is_base, 0),
-            with_spread(r.time_spent, r.runs, None, true, 1),
+            time_spent,
             r.misses.map(|x| format!("{:.1}", x.0)).unwrap_or_default(),
             r.misses_cav.map(|x| format!("{x:.1}")).unwrap_or_default(),
             r.miss_share.map(|x| format!("{:.1} %", 100.0 * x)).unwrap_or_default(),

@@ -19,11 +19,11 @@
 //! Benchmarks that this build cannot run yet (those that need the upper-level PPO) appear in
 //! every table as "not built" ([`benchmarks::Benchmark::not_built`]).
 
-pub mod benchmark_table;
 pub mod behaviour;
+pub mod benchmark_table;
 pub mod benchmarks;
-pub mod comparison;
 pub mod capacity;
+pub mod comparison;
 pub mod cost;
 pub mod diagrams;
 pub mod error;

@@ -13,7 +13,8 @@ pub struct Measure {
     pub higher_is_better: bool,
 }
 
-pub const SPEED: Measure = Measure { key: "space_mean_speed_kmh", label: "speed km/h", digits: 1, higher_is_better: true };
+pub const SPEED: Measure =
+    Measure { key: "space_mean_speed_kmh", label: "speed km/h", digits: 1, higher_is_better: true };
 pub const EXIT_FLOW: Measure =
     Measure { key: "exit_flow_veh_per_lane_h", label: "exit flow veh/(lane h)", digits: 0, higher_is_better: true };
 pub const CORRECT_EXIT_FLOW: Measure = Measure {
@@ -24,7 +25,8 @@ pub const CORRECT_EXIT_FLOW: Measure = Measure {
 };
 pub const TIME_SPENT: Measure =
     Measure { key: "total_time_spent_veh_h", label: "total time spent veh h", digits: 1, higher_is_better: false };
-pub const DELAY: Measure = Measure { key: "total_delay_veh_h", label: "delay veh h", digits: 1, higher_is_better: false };
+pub const DELAY: Measure =
+    Measure { key: "total_delay_veh_h", label: "delay veh h", digits: 1, higher_is_better: false };
 pub const MISSES: Measure = Measure { key: "misses", label: "misses", digits: 1, higher_is_better: false };
 pub const MISSES_HV: Measure = Measure { key: "misses_hv", label: "HV misses", digits: 1, higher_is_better: false };
 pub const MISSES_CAV: Measure = Measure { key: "misses_cav", label: "CAV misses", digits: 1, higher_is_better: false };

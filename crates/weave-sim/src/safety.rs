@@ -86,7 +86,7 @@ impl SafetyAccumulator {
             if self.steps[k] > 0 {
                 self.ttc_below[i][k] as f64 / self.steps[k] as f64
             } else {
-                0.0
+                f64::NAN
             }
         };
         SafetySummary {
@@ -100,11 +100,11 @@ impl SafetyAccumulator {
         }
     }
 
-    /// The upper edge of the bin that holds the q-quantile of the CAVs' |jerk| (0 without CAVs).
+    /// The upper edge of the bin that holds the q-quantile of the CAVs' |jerk| (NaN without CAVs).
     fn cav_jerk_quantile(&self, q: f64) -> f64 {
         let n: u64 = self.cav_jerk.iter().sum();
         if n == 0 {
-            return 0.0;
+            return f64::NAN;
         }
         // The smallest bin at which the cumulative count reaches ceil(q n).
         let need = ((q * n as f64).ceil() as u64).max(1);
@@ -120,7 +120,8 @@ impl SafetyAccumulator {
 }
 
 /// The surrogate safety and comfort measures of a run (module docs), written as top-level keys of
-/// `metrics.json`.
+/// `metrics.json`. A share or percentile of a kind without vehicle-steps is NaN (null in the
+/// JSON): an HV-only run has no CAV measures.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct SafetySummary {
     /// Share of human-driven vehicle-steps with a TTC below 1.5 s [-].
@@ -137,4 +138,27 @@ pub struct SafetySummary {
     pub hard_brakes_cav: u64,
     /// 99th percentile of the CAVs' |jerk| [m/s^3], to the bin width of 0.02 m/s^3.
     pub cav_jerk_abs_p99_mps3: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hard_braking_counts_manoeuvres_and_jerk_comes_from_consecutive_steps() {
+        let mut s = SafetyAccumulator::default();
+        // A CAV: 0 (first step, no jerk), 1, 1, 3 m/s^2 at dt = 0.2 s: |jerk| 5, 0, 10 m/s^3.
+        let accels = [0.0, 1.0, 1.0, 3.0];
+        for (k, &a) in accels.iter().enumerate() {
+            s.add_accel(VehicleKind::Cav, k.checked_sub(1).map(|j| accels[j]), a, 0.2);
+        }
+        // The 99th percentile of three values is the largest, to the bin width.
+        assert!((s.summary().cav_jerk_abs_p99_mps3 - 10.0).abs() <= JERK_BIN + 1e-12);
+        // An HV braking at -5 for three steps, easing, then braking again: two manoeuvres.
+        let hv = [-1.0, -5.0, -5.0, -5.0, -2.0, -6.0];
+        for (k, &a) in hv.iter().enumerate() {
+            s.add_accel(VehicleKind::Hv, k.checked_sub(1).map(|j| hv[j]), a, 0.2);
+        }
+        assert_eq!((s.summary().hard_brakes_hv, s.summary().hard_brakes_cav), (2, 0));
+    }
 }

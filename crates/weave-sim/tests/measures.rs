@@ -105,7 +105,8 @@ fn time_to_collision_is_gap_over_closing_speed() {
     let m = sim.metrics(&Hdm, 0.0);
     assert_eq!(m.safety.ttc_below_1_5s_share_hv, 0.5);
     assert_eq!(m.safety.ttc_below_3s_share_hv, 0.5);
-    assert_eq!(m.safety.ttc_below_1_5s_share_cav, 0.0);
+    assert!(m.safety.ttc_below_1_5s_share_cav.is_nan(), "no CAV, no CAV share");
+    assert!(m.safety.cav_jerk_abs_p99_mps3.is_nan());
     assert_eq!(m.safety.hard_brakes_hv, 1, "the follower brakes hard: {}", sim.vehicles()[0].accel);
 }
 

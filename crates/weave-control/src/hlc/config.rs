@@ -54,7 +54,14 @@ pub struct CavIdmSpec {
 
 impl Default for CavIdmSpec {
     fn default() -> Self {
-        Self { time_gap_s: 0.6, min_gap_m: 2.0, max_accel: 2.5, comfort_decel: 2.0, delta: 4.0, test_speed_offset_mps: 0.0 }
+        Self {
+            time_gap_s: 0.6,
+            min_gap_m: 2.0,
+            max_accel: 2.5,
+            comfort_decel: 2.0,
+            delta: 4.0,
+            test_speed_offset_mps: 0.0,
+        }
     }
 }
 
