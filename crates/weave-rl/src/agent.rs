@@ -7,9 +7,11 @@
 //! cell, the window of cells i - w ..= i + w on every lane (rows lane-major, zeros beyond the
 //! zone), a grid [3, lanes (2w + 1), D], with the penetration, a one-hot of the own lane and the
 //! own position i / (cells_per_lane - 1) as extras; its N outputs of 5 form the action. The
-//! critic always reads the global grid (it only serves training).
+//! critic always reads the global grid (it only serves training), with the fraction of the
+//! episode still to go as a second extra input when `ppo.critic_time_input` is on.
 
 use burn::prelude::*;
+use rand_chacha::ChaCha8Rng;
 
 use crate::config::{NetConfig, Scope};
 use crate::nets::{Actor, Critic, InputShape, CHANNELS};
@@ -45,6 +47,10 @@ impl ObsLayout {
 
     fn global_shape(&self) -> InputShape {
         InputShape { rows: self.cells(), cols: self.depth, extras: 1 }
+    }
+
+    fn critic_shape(&self, time_input: bool) -> InputShape {
+        InputShape { extras: 1 + usize::from(time_input), ..self.global_shape() }
     }
 
     fn local_shape(&self, w: usize) -> InputShape {
@@ -113,6 +119,8 @@ pub struct Agent {
     pub layout: ObsLayout,
     pub actor: Actor,
     pub critic: Critic,
+    /// Whether the critic reads the fraction of the episode still to go.
+    pub critic_time: bool,
 }
 
 /// Burn's random generator is one per process: seeding it and drawing the initial weights must not
@@ -128,31 +136,48 @@ impl Agent {
     /// here, under the lock, in the order of a first training episode (the log-std, the actor's
     /// forward pass, then the critic's), which is the order in which trainings drew them before
     /// the lock existed: a seed keeps the policy it gave then (models/hlc-g was trained so).
-    pub fn seeded(seed: u64, scope: Scope, layout: ObsLayout, nets: &NetConfig, device: &Device) -> Self {
+    pub fn seeded(
+        seed: u64,
+        scope: Scope,
+        layout: ObsLayout,
+        nets: &NetConfig,
+        critic_time: bool,
+        device: &Device,
+    ) -> Self {
         let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
         device.seed(seed);
-        let agent = Self::draw(scope, layout, nets, device);
+        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+        let agent = Self::draw(scope, layout, nets, critic_time, &mut rng, device);
         let zeros = vec![0.0f32; layout.obs_len()];
         let _ = agent.log_std(&agent.actor);
         let _ = agent.means(&agent.actor, &[&zeros], device);
-        let _ = agent.values(&agent.critic, &[&zeros], device);
+        let _ = agent.values(&agent.critic, &[&zeros], &[1.0], device);
         agent
     }
 
-    /// A new agent with weights drawn on `device` from burn's generator as it stands (for weights
-    /// that are loaded over it).
-    pub fn new(scope: Scope, layout: ObsLayout, nets: &NetConfig, device: &Device) -> Self {
+    /// A new agent with weights drawn on `device` from burn's generator as it stands, for weights
+    /// that are loaded over it (so no orthogonal draw, whatever `nets` says).
+    pub fn new(scope: Scope, layout: ObsLayout, nets: &NetConfig, critic_time: bool, device: &Device) -> Self {
         let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
-        Self::draw(scope, layout, nets, device)
+        let nets = NetConfig { orthogonal_init: false, ..nets.clone() };
+        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        Self::draw(scope, layout, &nets, critic_time, &mut rng, device)
     }
 
-    fn draw(scope: Scope, layout: ObsLayout, nets: &NetConfig, device: &Device) -> Self {
+    fn draw(
+        scope: Scope,
+        layout: ObsLayout,
+        nets: &NetConfig,
+        critic_time: bool,
+        rng: &mut ChaCha8Rng,
+        device: &Device,
+    ) -> Self {
         let actor = match scope {
-            Scope::Global => Actor::new(nets, layout.global_shape(), layout.action_len(), device),
-            Scope::Local { window } => Actor::new(nets, layout.local_shape(window), layout.per_cell, device),
+            Scope::Global => Actor::new(nets, layout.global_shape(), layout.action_len(), rng, device),
+            Scope::Local { window } => Actor::new(nets, layout.local_shape(window), layout.per_cell, rng, device),
         };
-        let critic = Critic::new(nets, layout.global_shape(), device);
-        Self { scope, layout, actor, critic }
+        let critic = Critic::new(nets, layout.critic_shape(critic_time), rng, device);
+        Self { scope, layout, actor, critic, critic_time }
     }
 
     /// Action means [B, A] of `obs`, as a tensor on `device`.
@@ -183,12 +208,29 @@ impl Agent {
         }
     }
 
-    /// State values [B] of `obs`.
-    pub fn values(&self, critic: &Critic, obs: &[&[f32]], device: &Device) -> Tensor<1> {
+    /// State values [B] of `obs`, whose fractions of the episode still to go are `to_go` (read
+    /// only when the critic has the time input).
+    pub fn values(&self, critic: &Critic, obs: &[&[f32]], to_go: &[f32], device: &Device) -> Tensor<1> {
         let b = obs.len();
-        let s = self.layout.global_shape();
-        let (g, e) = self.layout.global(obs);
+        let s = self.layout.critic_shape(self.critic_time);
+        let (g, mut e) = self.layout.global(obs);
+        if self.critic_time {
+            e = e.iter().zip(to_go).flat_map(|(&p, &t)| [p, t]).collect();
+        }
         critic.forward(t4(g, [b, CHANNELS, s.rows, s.cols], device), t2(e, [b, s.extras], device))
+    }
+
+    /// Share of the actor's second-conv units that are positive over `obs` (a diagnostic of
+    /// dying units; for Bi-Level-L over the local windows).
+    pub fn active_share(&self, obs: &[&[f32]], device: &Device) -> f64 {
+        let b = obs.len();
+        let (grid, rows, n) = match self.scope {
+            Scope::Global => (self.layout.global(obs).0, self.layout.cells(), b),
+            Scope::Local { window } => {
+                (self.layout.local(obs, window).0, self.layout.local_shape(window).rows, b * self.layout.cells())
+            }
+        };
+        self.actor.trunk.active_share(t4(grid, [n, CHANNELS, rows, self.layout.depth], device))
     }
 }
 

@@ -39,6 +39,56 @@ impl Scope {
 /// lane, 134 m of road, close to the 100 m sensing range of HLC-L's local coordination).
 pub const DEFAULT_WINDOW: usize = 2;
 
+/// Activation of the two conv layers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    /// max(0, x): the paper's; a unit whose input stays negative has no gradient and dies.
+    Relu,
+    /// max(0.01 x, x) (the default): never a zero gradient, so no unit dies.
+    #[default]
+    LeakyRelu,
+}
+
+/// The critic's loss on the (normalised) returns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CriticLoss {
+    /// mean |V - R| (the paper's): its gradient has the same size whatever the error, so with
+    /// Adam the output moves by about the learning rate per step and never catches up.
+    Absolute,
+    /// mean (V - R)^2 / 2.
+    Squared,
+    /// Huber with threshold `huber_delta` (the default): squared near the target, linear beyond.
+    #[default]
+    Huber,
+}
+
+/// Which probability ratio the clipped surrogate uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RatioKind {
+    /// One ratio of the whole 300-dimensional action (the paper's): its log is a sum of 300
+    /// per-dimension terms, so noise alone moves it out of the clip range.
+    Joint,
+    /// One ratio per cell (its own action components), clipped per cell and averaged, as
+    /// multi-agent PPO does for agents that share one reward (the default).
+    #[default]
+    PerCell,
+}
+
+/// What the end of an episode (the scenario's end, a time limit) means for the returns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeLimit {
+    /// A terminal state, value 0 (the paper's): the last steps' advantages then depend on the time
+    /// to the end, which the observation does not hold.
+    Terminal,
+    /// Bootstrap with the critic's V(s_T) (the default): the traffic goes on after the episode.
+    #[default]
+    Bootstrap,
+}
+
 /// Network sizes (the paper's: two conv layers, actor 128-512-384, critic 64-128-64).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -52,11 +102,32 @@ pub struct NetConfig {
     /// Initial log standard deviation of the Gaussian policy (-1: std 0.37, a weight spread of
     /// about 10^0.37 = 2.3 around the mean).
     pub init_log_std: f64,
+    /// Activation of the conv layers (`leaky_relu`; the paper's `relu`).
+    pub conv_activation: Activation,
+    /// Orthogonal initial weights with gains fitted to each layer (sqrt 2 before the conv
+    /// activations, 5/3 before tanh, 0.01 for the actor's means, 1 for the value) and zero biases
+    /// (true); false: burn's default initialisation with zero output layers (the paper's runs).
+    pub orthogonal_init: bool,
 }
 
 impl Default for NetConfig {
     fn default() -> Self {
-        Self { conv_channels: 16, actor_hidden: [128, 512, 384], critic_hidden: [64, 128, 64], init_log_std: -1.0 }
+        Self {
+            conv_channels: 16,
+            actor_hidden: [128, 512, 384],
+            critic_hidden: [64, 128, 64],
+            init_log_std: -1.0,
+            conv_activation: Activation::LeakyRelu,
+            orthogonal_init: true,
+        }
+    }
+}
+
+impl NetConfig {
+    /// The nets of the policies trained before the trainer's remedies (ReLU conv layers, burn's
+    /// default initialisation): what a policy card without a version holds.
+    pub fn legacy() -> Self {
+        Self { conv_activation: Activation::Relu, orthogonal_init: false, ..Self::default() }
     }
 }
 
@@ -66,7 +137,8 @@ impl Default for NetConfig {
 pub struct PpoConfig {
     /// Adam learning rate of the actor (3e-4, the paper's).
     pub actor_lr: f64,
-    /// Adam learning rate of the critic (3e-4, the paper's).
+    /// Adam learning rate of the critic (1e-3; the paper's 3e-4 is too slow for the critic to
+    /// follow the policy).
     pub critic_lr: f64,
     /// Discount factor gamma per upper-level step (0.99).
     pub gamma: f64,
@@ -80,15 +152,36 @@ pub struct PpoConfig {
     pub minibatch: usize,
     /// Weight of the entropy bonus in the actor loss (0).
     pub entropy_coef: f64,
-    /// Largest gradient norm of each network per step (0.5).
+    /// Largest global gradient norm (all parameters of a net together) per step (0.5).
     pub max_grad_norm: f64,
+    /// The critic's loss (`huber`; the paper's `absolute`).
+    pub critic_loss: CriticLoss,
+    /// Threshold of the Huber loss, in normalised return units (1).
+    pub huber_delta: f64,
+    /// Divide the rewards by the running standard deviation of the discounted return (true), so
+    /// that returns and the critic's targets are of order 1 whatever the reward's scale.
+    pub normalise_rewards: bool,
+    /// The end of an episode: `bootstrap` with V(s_T) (default) or `terminal` (the paper's).
+    pub time_limit: TimeLimit,
+    /// The fraction of the episode still to go as an input of the critic (true); the actor never
+    /// sees it (a policy also drives the full hour).
+    pub critic_time_input: bool,
+    /// The probability ratio of the surrogate: `per_cell` (default) or `joint` (the paper's).
+    pub ratio: RatioKind,
+    /// Stop the update's epochs once an epoch's mean KL estimate of the whole action (the sum over
+    /// the ratio groups of (r - 1) - log r) exceeds this (0.02; 0: never).
+    pub target_kl: f64,
+    /// Episodes over which both learning rates fall linearly to a tenth, constant after (200;
+    /// 0: constant). A fixed horizon rather than the run's episode count, so that training on
+    /// after a finished run repeats the uninterrupted schedule.
+    pub lr_anneal_episodes: usize,
 }
 
 impl Default for PpoConfig {
     fn default() -> Self {
         Self {
             actor_lr: 3e-4,
-            critic_lr: 3e-4,
+            critic_lr: 1e-3,
             gamma: 0.99,
             gae_lambda: 0.95,
             clip: 0.2,
@@ -96,6 +189,42 @@ impl Default for PpoConfig {
             minibatch: 64,
             entropy_coef: 0.0,
             max_grad_norm: 0.5,
+            critic_loss: CriticLoss::Huber,
+            huber_delta: 1.0,
+            normalise_rewards: true,
+            time_limit: TimeLimit::Bootstrap,
+            critic_time_input: true,
+            ratio: RatioKind::PerCell,
+            target_kl: 0.02,
+            lr_anneal_episodes: 200,
+        }
+    }
+}
+
+impl PpoConfig {
+    /// The settings of the trainer before its remedies (the paper's literal choices where it
+    /// states them): absolute-error critic on raw rewards, the time limit as terminal, one joint
+    /// ratio, no KL stop, constant learning rates. Kept to show what they do (they do not train).
+    pub fn legacy() -> Self {
+        Self {
+            critic_loss: CriticLoss::Absolute,
+            normalise_rewards: false,
+            time_limit: TimeLimit::Terminal,
+            critic_time_input: false,
+            ratio: RatioKind::Joint,
+            target_kl: 0.0,
+            lr_anneal_episodes: 0,
+            critic_lr: 3e-4,
+            ..Self::default()
+        }
+    }
+
+    /// The learning-rate factor of episode `episode` (`lr_anneal_episodes`).
+    pub fn lr_factor(&self, episode: usize) -> f64 {
+        if self.lr_anneal_episodes == 0 {
+            1.0
+        } else {
+            1.0 - 0.9 * (episode as f64 / self.lr_anneal_episodes as f64).min(1.0)
         }
     }
 }
@@ -160,6 +289,7 @@ impl TrainConfig {
             ("ppo.critic_lr", p.critic_lr),
             ("ppo.clip", p.clip),
             ("ppo.max_grad_norm", p.max_grad_norm),
+            ("ppo.huber_delta", p.huber_delta),
         ] {
             if !pos(v) {
                 return bad(f, format!("{v} must be positive"));
@@ -169,6 +299,9 @@ impl TrainConfig {
             if !(0.0..=1.0).contains(&v) {
                 return bad(f, format!("{v} must be in [0, 1]"));
             }
+        }
+        if !(p.target_kl.is_finite() && p.target_kl >= 0.0) {
+            return bad("ppo.target_kl", format!("{} must be non-negative", p.target_kl));
         }
         if !(p.entropy_coef.is_finite() && p.entropy_coef >= 0.0) {
             return bad("ppo.entropy_coef", format!("{} must be non-negative", p.entropy_coef));

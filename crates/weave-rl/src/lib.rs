@@ -9,6 +9,7 @@
 //! | [`nets`] | actor (two conv layers, 128-512-384, Gaussian means, learned log-std) and critic (two conv layers, 64-128-64-1) |
 //! | [`agent`] | the observation layout, the local windows of Bi-Level-L, actor and critic together |
 //! | [`gae`] | generalised advantage estimation |
+//! | [`init`] | orthogonal initial weights from a seeded generator |
 //! | [`ppo`] | action sampling, the rollout, the clipped-surrogate update with an absolute-error critic |
 //! | [`train`] | the training loop with a checkpoint per episode and exact resume |
 //! | [`store`] | saving, loading and the card of a policy; [`PpoPolicy`], the trained actor as a [`weave_control::WeightPolicy`] |
@@ -17,6 +18,7 @@ pub mod agent;
 pub mod config;
 pub mod error;
 pub mod gae;
+pub mod init;
 pub mod nets;
 pub mod ppo;
 pub mod store;
@@ -26,4 +28,6 @@ pub use agent::{Agent, ObsLayout};
 pub use config::{episode_seed, NetConfig, PpoConfig, Scope, TrainConfig, DEFAULT_WINDOW};
 pub use error::RlError;
 pub use store::{PolicyCard, PpoPolicy};
-pub use train::{train, Environment, EpisodeLog, Progress, RunInfo, Trained, Transition};
+pub use train::{
+    explained_variance, train, Environment, EpisodeLog, Progress, RunInfo, RunningStat, Trained, Transition,
+};

@@ -1,25 +1,31 @@
 //! The actor and the critic (the paper's section V-B).
 //!
 //! Both read a grid of C = 3 feature channels over H rows (cells) and W = D columns (the past
-//! upper-level steps) through two 3 x 3 convolutions (padding 1, ReLU), flatten it, append E extra
-//! inputs (the penetration rate, and for Bi-Level-L the own cell's lane and position) and pass it
-//! through three fully connected tanh layers:
+//! upper-level steps) through two 3 x 3 convolutions (padding 1, leaky ReLU by default, the
+//! paper's ReLU as a setting), flatten it, append E extra inputs (the penetration rate; for
+//! Bi-Level-L the own cell's lane and position; for the critic the fraction of the episode still
+//! to go) and pass it through three fully connected tanh layers:
 //!
 //! | net | hidden widths | output |
 //! |---|---|---|
 //! | actor | 128, 512, 384 | O Gaussian means (300 = 5 x 60 cells for Bi-Level-G, 5 for Bi-Level-L's one cell) and a learned log standard deviation per output |
 //! | critic | 64, 128, 64 | the state value |
 //!
-//! The output layers start at zero weights, so that an untrained actor's mean is the conventional
-//! weights (the MPC benchmark) and an untrained critic says 0.
+//! Initialisation (`nets.orthogonal_init`, the default): orthogonal weights with the gain of the
+//! activation that follows (sqrt 2 for the conv layers, 5/3 for tanh), 0.01 for the actor's
+//! means (an untrained actor stays within about 0.01 of action 0, the conventional weights),
+//! 1 for the value, zero biases (the recipe of CleanRL's PPO). Without it: burn's default
+//! initialisation with zero output layers (an untrained actor's mean is exactly action 0).
 
 use burn::module::Param;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Initializer, Linear, LinearConfig, PaddingConfig2d};
 use burn::prelude::*;
-use burn::tensor::activation::{relu, tanh};
+use burn::tensor::activation::{leaky_relu, relu, tanh};
+use rand_chacha::ChaCha8Rng;
 
-use crate::config::NetConfig;
+use crate::config::{Activation, NetConfig};
+use crate::init::orthogonal;
 
 /// Input geometry of a net: the grid (rows x columns, 3 channels) and the extra inputs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,54 +38,107 @@ pub struct InputShape {
 /// Channels of the input grid.
 pub const CHANNELS: usize = 3;
 
+/// Gain of orthogonal weights before a ReLU-like activation.
+const RELU_GAIN: f64 = std::f64::consts::SQRT_2;
+/// Gain before tanh.
+const TANH_GAIN: f64 = 5.0 / 3.0;
+
 #[derive(Module, Debug)]
 pub struct ConvTrunk {
     c1: Conv2d,
     c2: Conv2d,
+    #[module(skip)]
+    activation: Activation,
+}
+
+fn zero_bias(n: usize, device: &Device) -> Option<Param<Tensor<1>>> {
+    Some(Param::from_tensor(Tensor::zeros([n], device)))
+}
+
+fn param<const D: usize>(values: Vec<f32>, shape: [usize; D], device: &Device) -> Param<Tensor<D>> {
+    Param::from_tensor(Tensor::from_data(TensorData::new(values, shape.to_vec()), device))
 }
 
 impl ConvTrunk {
-    fn new(channels: usize, device: &Device) -> Self {
-        let conv = |i: usize, o: usize| {
-            Conv2dConfig::new([i, o], [3, 3]).with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1)).init(device)
+    fn new(cfg: &NetConfig, rng: &mut ChaCha8Rng, device: &Device) -> Self {
+        let channels = cfg.conv_channels;
+        let mut conv = |i: usize, o: usize| {
+            let mut l =
+                Conv2dConfig::new([i, o], [3, 3]).with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1)).init(device);
+            if cfg.orthogonal_init {
+                // Weights [out, in, 3, 3]: orthonormal rows of length 9 in.
+                l.weight = param(orthogonal(o, 9 * i, RELU_GAIN, rng), [o, i, 3, 3], device);
+                l.bias = zero_bias(o, device);
+            }
+            l
         };
-        Self { c1: conv(CHANNELS, channels), c2: conv(channels, channels) }
+        let c1 = conv(CHANNELS, channels);
+        let c2 = conv(channels, channels);
+        Self { c1, c2, activation: cfg.conv_activation }
+    }
+
+    fn act(&self, x: Tensor<4>) -> Tensor<4> {
+        match self.activation {
+            Activation::Relu => relu(x),
+            Activation::LeakyRelu => leaky_relu(x, 0.01),
+        }
     }
 
     /// grid [B, 3, H, W], extras [B, E] -> [B, channels H W + E].
     fn forward(&self, grid: Tensor<4>, extras: Tensor<2>) -> Tensor<2> {
         let [b, _, _, _] = grid.dims();
-        let y = relu(self.c2.forward(relu(self.c1.forward(grid))));
+        let y = self.act(self.c2.forward(self.act(self.c1.forward(grid))));
         let [_, c, h, w] = y.dims();
         Tensor::cat(vec![y.reshape([b, c * h * w]), extras], 1)
     }
+
+    /// Share of the second conv layer's units that are positive on `grid` (a dead unit never is).
+    pub fn active_share(&self, grid: Tensor<4>) -> f64 {
+        let y = self.c2.forward(self.act(self.c1.forward(grid)));
+        let n = y.dims().iter().product::<usize>().max(1);
+        let pos = crate::agent::to_vec(y.greater_elem(0.0).float().sum());
+        f64::from(pos[0]) / n as f64
+    }
 }
 
-fn mlp(widths: &[usize], device: &Device) -> Vec<Linear> {
-    widths.windows(2).map(|w| LinearConfig::new(w[0], w[1]).init(device)).collect()
+/// A linear layer: orthogonal with `gain` and a zero bias, or burn's default (`zero`: all zeros).
+fn linear(i: usize, o: usize, cfg: &NetConfig, gain: f64, zero: bool, rng: &mut ChaCha8Rng, device: &Device) -> Linear {
+    let c = LinearConfig::new(i, o);
+    if cfg.orthogonal_init {
+        let mut l = c.init(device);
+        // Weights [in, out] (burn's row layout).
+        l.weight = param(orthogonal(i, o, gain, rng), [i, o], device);
+        l.bias = zero_bias(o, device);
+        l
+    } else if zero {
+        c.with_initializer(Initializer::Zeros).init(device)
+    } else {
+        c.init(device)
+    }
 }
 
-fn zero_layer(i: usize, o: usize, device: &Device) -> Linear {
-    LinearConfig::new(i, o).with_initializer(Initializer::Zeros).init(device)
+fn mlp(widths: &[usize], cfg: &NetConfig, rng: &mut ChaCha8Rng, device: &Device) -> Vec<Linear> {
+    widths.windows(2).map(|w| linear(w[0], w[1], cfg, TANH_GAIN, false, rng, device)).collect()
 }
 
 /// The Gaussian policy.
 #[derive(Module, Debug)]
 pub struct Actor {
-    trunk: ConvTrunk,
+    pub(crate) trunk: ConvTrunk,
     hidden: Vec<Linear>,
     mean: Linear,
     pub(crate) log_std: Param<Tensor<1>>,
 }
 
 impl Actor {
-    pub fn new(cfg: &NetConfig, input: InputShape, outputs: usize, device: &Device) -> Self {
+    /// A new actor; `rng` draws the orthogonal weights (burn's generator the others).
+    pub fn new(cfg: &NetConfig, input: InputShape, outputs: usize, rng: &mut ChaCha8Rng, device: &Device) -> Self {
         let flat = cfg.conv_channels * input.rows * input.cols + input.extras;
         let widths = [flat, cfg.actor_hidden[0], cfg.actor_hidden[1], cfg.actor_hidden[2]];
         Self {
-            trunk: ConvTrunk::new(cfg.conv_channels, device),
-            hidden: mlp(&widths, device),
-            mean: zero_layer(cfg.actor_hidden[2], outputs, device),
+            trunk: ConvTrunk::new(cfg, rng, device),
+            hidden: mlp(&widths, cfg, rng, device),
+            mean: linear(cfg.actor_hidden[2], outputs, cfg, 0.01, true, rng, device),
             log_std: Param::from_tensor(Tensor::full([outputs], cfg.init_log_std, device)),
         }
     }
@@ -108,13 +167,14 @@ pub struct Critic {
 }
 
 impl Critic {
-    pub fn new(cfg: &NetConfig, input: InputShape, device: &Device) -> Self {
+    /// A new critic; `rng` draws the orthogonal weights (burn's generator the others).
+    pub fn new(cfg: &NetConfig, input: InputShape, rng: &mut ChaCha8Rng, device: &Device) -> Self {
         let flat = cfg.conv_channels * input.rows * input.cols + input.extras;
         let widths = [flat, cfg.critic_hidden[0], cfg.critic_hidden[1], cfg.critic_hidden[2]];
         Self {
-            trunk: ConvTrunk::new(cfg.conv_channels, device),
-            hidden: mlp(&widths, device),
-            value: zero_layer(cfg.critic_hidden[2], 1, device),
+            trunk: ConvTrunk::new(cfg, rng, device),
+            hidden: mlp(&widths, cfg, rng, device),
+            value: linear(cfg.critic_hidden[2], 1, cfg, 1.0, true, rng, device),
         }
     }
 

@@ -1,15 +1,24 @@
 //! PPO: Gaussian action sampling, the rollout of an episode, and the update.
 //!
 //! Update, over `update_epochs` passes of shuffled minibatches of the rollout (advantages
-//! normalised per minibatch):
+//! normalised per minibatch), with per-dimension log densities l_j = log N(a_j; mu_j, sigma_j):
 //!
-//!   rho = exp(log pi(a | s) - log pi_old(a | s))
-//!   L_actor  = -mean(min(rho A, clip(rho, 1 - kappa, 1 + kappa) A)) - c_H H
-//!   L_critic = mean(|V(s) - R|)     (absolute error)
+//!   log rho_g = sum_{j in g} (l_j - l_j^old)     for each group g of action components
+//!   L_actor   = -mean_{samples, g} min(rho_g A, clip(rho_g, 1 - kappa, 1 + kappa) A) - c_H H
+//!   L_critic  = mean loss(V(s, tau) - R)
 //!
-//! with H the entropy of the Gaussian, sum_j (log sigma_j + (1 + ln 2 pi) / 2). Actor and critic
-//! have their own Adam optimiser (learning rates 3e-4) with gradient-norm clipping.
+//! The groups are the cells (`ratio = "per_cell"`, the default: one ratio per cell over its own
+//! components, the factorised ratio of multi-agent PPO with a shared reward) or the whole action
+//! (`ratio = "joint"`, the paper's: one ratio over all 300 components). H is the entropy per action
+//! component, mean_j (log sigma_j + (1 + ln 2 pi) / 2). The critic's loss is Huber (default),
+//! squared or absolute (the paper's); tau is the fraction of the episode still to go (the critic's
+//! time input). Each net has its own Adam optimiser; the gradient of each step is clipped to a
+//! global norm (all parameters of the net together) of `max_grad_norm`. The actor's epochs stop
+//! early once an epoch's mean KL estimate of the whole action, the mean over samples of the sum
+//! over the groups of (rho_g - 1) - log rho_g (the non-negative estimator), exceeds `target_kl`;
+//! the critic trains through every epoch.
 
+use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use rand::seq::SliceRandom;
@@ -17,7 +26,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 
 use crate::agent::{to_vec, Agent};
-use crate::config::PpoConfig;
+use crate::config::{CriticLoss, PpoConfig, RatioKind};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
@@ -25,27 +34,31 @@ const LN_2PI: f64 = 1.837_877_066_409_345_5;
 #[derive(Clone, Debug, Default)]
 pub struct Rollout {
     pub obs: Vec<Vec<f32>>,
+    /// Fraction of the episode still to go at each observation (the critic's time input).
+    pub to_go: Vec<f32>,
     pub actions: Vec<Vec<f32>>,
-    pub log_probs: Vec<f64>,
+    /// Per-dimension log densities of the actions under the policy that sampled them.
+    pub log_probs: Vec<Vec<f32>>,
+    /// Rewards as the learner sees them (normalised when `normalise_rewards`).
     pub rewards: Vec<f64>,
     pub dones: Vec<bool>,
-    /// Reward terms (speed, flow, miss) per step.
+    /// Reward terms (speed, flow, miss) per step, unnormalised.
     pub terms: Vec<[f64; 3]>,
 }
 
-/// A sample of N(mean, exp(log_std)^2) and its log density.
-pub fn sample(mean: &[f32], log_std: &[f32], rng: &mut impl Rng) -> (Vec<f32>, f64) {
+/// A sample of N(mean, exp(log_std)^2) and its per-dimension log densities.
+pub fn sample(mean: &[f32], log_std: &[f32], rng: &mut impl Rng) -> (Vec<f32>, Vec<f32>) {
     let mut a = Vec::with_capacity(mean.len());
-    let mut logp = 0.0;
+    let mut logp = Vec::with_capacity(mean.len());
     for (&m, &ls) in mean.iter().zip(log_std) {
         let z: f64 = rng.sample(StandardNormal);
         a.push((f64::from(m) + f64::from(ls).exp() * z) as f32);
-        logp += -0.5 * z * z - f64::from(ls) - 0.5 * LN_2PI;
+        logp.push((-0.5 * z * z - f64::from(ls) - 0.5 * LN_2PI) as f32);
     }
     (a, logp)
 }
 
-/// Log density of `action` under N(mean, exp(log_std)^2).
+/// Log density of `action` under N(mean, exp(log_std)^2), summed over the dimensions.
 pub fn log_prob(mean: &[f32], log_std: &[f32], action: &[f32]) -> f64 {
     mean.iter()
         .zip(log_std)
@@ -62,11 +75,17 @@ pub fn log_prob(mean: &[f32], log_std: &[f32], action: &[f32]) -> f64 {
 pub struct UpdateStats {
     pub actor_loss: f64,
     pub critic_loss: f64,
+    /// Entropy per action component.
     pub entropy: f64,
-    /// Mean of log pi_old - log pi over the minibatches (an estimate of the KL divergence).
+    /// Mean over the samples of sum_g (rho_g - 1) - log rho_g: the KL estimate of the whole action.
     pub approx_kl: f64,
-    /// Share of samples whose ratio was clipped.
+    /// Share of (sample, group) ratios outside the clip range.
     pub clip_fraction: f64,
+    /// The actor's epochs (fewer than `update_epochs` when the KL stop ended them).
+    pub epochs: usize,
+    /// Mean global gradient norm of the actor and the critic before clipping.
+    pub actor_grad_norm: f64,
+    pub critic_grad_norm: f64,
 }
 
 fn t1(v: Vec<f32>, device: &Device) -> Tensor<1> {
@@ -74,91 +93,185 @@ fn t1(v: Vec<f32>, device: &Device) -> Tensor<1> {
     Tensor::from_data(TensorData::new(v, vec![n]), device)
 }
 
+fn t2(v: Vec<f32>, s: [usize; 2], device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(v, s.to_vec()), device)
+}
+
 /// Critic values of every observation of `obs` (in chunks of 256), without gradients.
-pub fn values(agent: &Agent, obs: &[Vec<f32>], device: &Device) -> Vec<f64> {
+pub fn values(agent: &Agent, obs: &[Vec<f32>], to_go: &[f32], device: &Device) -> Vec<f64> {
     let critic = agent.critic.clone();
     obs.chunks(256)
-        .flat_map(|c| {
+        .zip(to_go.chunks(256))
+        .flat_map(|(c, t)| {
             let refs: Vec<&[f32]> = c.iter().map(|o| o.as_slice()).collect();
-            to_vec(agent.values(&critic, &refs, device)).into_iter().map(f64::from)
+            to_vec(agent.values(&critic, &refs, t, device)).into_iter().map(f64::from)
         })
         .collect()
 }
 
-/// The PPO update of `agent` (on the autodiff `device`) from `rollout` with advantages `adv`
-/// and returns `ret`; `rng` orders the minibatches.
-#[allow(clippy::too_many_arguments)]
+/// Sum of the squared gradients of a module's float parameters.
+struct SquaredNorm<'a> {
+    grads: &'a GradientsParams,
+    sum: f64,
+}
+
+impl ModuleVisitor for SquaredNorm<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.get::<D>(param.id) {
+            self.sum += f64::from(to_vec(g.square().sum())[0]);
+        }
+    }
+}
+
+/// Every gradient of a module's float parameters scaled by `factor`.
+struct Scale<'a> {
+    grads: &'a mut GradientsParams,
+    factor: f64,
+}
+
+impl ModuleVisitor for Scale<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.remove::<D>(param.id) {
+            self.grads.register::<D>(param.id, g.mul_scalar(self.factor));
+        }
+    }
+}
+
+/// Clip the gradients of `module` to the global norm `max_norm`; returns the norm before.
+pub fn clip_global_norm<M: Module>(grads: &mut GradientsParams, module: &M, max_norm: f64) -> f64 {
+    let mut n = SquaredNorm { grads, sum: 0.0 };
+    module.visit(&mut n);
+    let norm = n.sum.sqrt();
+    if norm > max_norm && norm.is_finite() {
+        module.visit(&mut Scale { grads, factor: max_norm / norm });
+    }
+    norm
+}
+
+/// The critic's loss of values `v` against targets `r`.
+fn critic_loss(v: Tensor<1>, r: Tensor<1>, cfg: &PpoConfig) -> Tensor<1> {
+    let d = v - r;
+    match cfg.critic_loss {
+        CriticLoss::Absolute => d.abs().mean(),
+        CriticLoss::Squared => d.powi_scalar(2).mul_scalar(0.5).mean(),
+        CriticLoss::Huber => {
+            // 0.5 q^2 + delta (|d| - q) with q = min(|d|, delta): 0.5 d^2 inside, linear beyond.
+            let a = d.abs();
+            let q = a.clone().clamp_max(cfg.huber_delta);
+            (q.clone().powi_scalar(2).mul_scalar(0.5) + (a - q).mul_scalar(cfg.huber_delta)).mean()
+        }
+    }
+}
+
+/// What an update works on besides the agent.
+pub struct Batch<'a> {
+    pub rollout: &'a Rollout,
+    pub advantages: &'a [f64],
+    pub returns: &'a [f64],
+}
+
+/// The PPO update of `agent` (on the autodiff `device`) from `batch`, with learning rates scaled
+/// by `lr_factor`; `rng` orders the minibatches.
 pub fn update(
     agent: &mut Agent,
-    optim_actor: &mut ModuleOptimizer,
-    optim_critic: &mut ModuleOptimizer,
-    rollout: &Rollout,
-    adv: &[f64],
-    ret: &[f64],
+    optim: (&mut ModuleOptimizer, &mut ModuleOptimizer),
+    batch: &Batch<'_>,
     cfg: &PpoConfig,
+    lr_factor: f64,
     rng: &mut impl Rng,
     device: &Device,
 ) -> UpdateStats {
+    let (optim_actor, optim_critic) = optim;
+    let rollout = batch.rollout;
     let n = rollout.obs.len();
     let a_len = rollout.actions.first().map_or(0, Vec::len);
+    // Ratio groups: the cells' components, or the whole action.
+    let (groups, per_group) = match cfg.ratio {
+        RatioKind::PerCell => (agent.layout.cells(), agent.layout.per_cell),
+        RatioKind::Joint => (1, a_len),
+    };
+    debug_assert_eq!(groups * per_group, a_len);
     let mut idx: Vec<usize> = (0..n).collect();
     let mut sums = UpdateStats::default();
-    let mut batches = 0usize;
+    let (mut batches, mut actor_batches) = (0usize, 0usize);
+    // The KL stop ends the actor's epochs; the critic trains on for all of them (it has its own
+    // targets, and a critic that stops with the actor after one epoch never fits).
+    let mut actor_on = true;
     for _ in 0..cfg.update_epochs {
         idx.shuffle(rng);
+        let (mut epoch_kl, mut epoch_batches) = (0.0, 0usize);
         for mb in idx.chunks(cfg.minibatch) {
             let m = mb.len();
             let obs: Vec<&[f32]> = mb.iter().map(|&i| rollout.obs[i].as_slice()).collect();
+            let to_go: Vec<f32> = mb.iter().map(|&i| rollout.to_go[i]).collect();
             let actions: Vec<f32> = mb.iter().flat_map(|&i| rollout.actions[i].iter().copied()).collect();
-            let old: Vec<f32> = mb.iter().map(|&i| rollout.log_probs[i] as f32).collect();
-            let a_mb: Vec<f64> = mb.iter().map(|&i| adv[i]).collect();
+            let old: Vec<f32> = mb.iter().flat_map(|&i| rollout.log_probs[i].iter().copied()).collect();
+            let a_mb: Vec<f64> = mb.iter().map(|&i| batch.advantages[i]).collect();
             let mean_a = a_mb.iter().sum::<f64>() / m as f64;
             let std_a = (a_mb.iter().map(|a| (a - mean_a).powi(2)).sum::<f64>() / m as f64).sqrt();
             let a_norm: Vec<f32> = a_mb.iter().map(|a| ((a - mean_a) / (std_a + 1e-8)) as f32).collect();
-            let r_mb: Vec<f32> = mb.iter().map(|&i| ret[i] as f32).collect();
+            let r_mb: Vec<f32> = mb.iter().map(|&i| batch.returns[i] as f32).collect();
+
+            // Critic.
+            let v = agent.values(&agent.critic, &obs, &to_go, device);
+            let loss_c = critic_loss(v, t1(r_mb, device), cfg);
+            sums.critic_loss += f64::from(to_vec(loss_c.clone())[0]);
+            let mut grads = GradientsParams::from_grads(loss_c.backward(), &agent.critic);
+            sums.critic_grad_norm += clip_global_norm(&mut grads, &agent.critic, cfg.max_grad_norm);
+            agent.critic = optim_critic.step(cfg.critic_lr * lr_factor, agent.critic.clone(), grads);
+            batches += 1;
+            if !actor_on {
+                continue;
+            }
 
             // Actor.
             let mean = agent.means(&agent.actor, &obs, device);
             let log_std = agent.log_std(&agent.actor);
-            let act = Tensor::<2>::from_data(TensorData::new(actions, vec![m, a_len]), device);
+            let act = t2(actions, [m, a_len], device);
             let z = (act - mean) / log_std.clone().exp().unsqueeze_dim::<2>(0);
-            let logp: Tensor<1> = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone().unsqueeze_dim::<2>(0))
-                .sum_dim(1)
-                .reshape([m])
-                .sub_scalar(0.5 * LN_2PI * a_len as f64);
-            let old_t = t1(old, device);
-            let log_ratio = logp - old_t;
+            let logp: Tensor<2> =
+                (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone().unsqueeze_dim::<2>(0)).sub_scalar(0.5 * LN_2PI);
+            let log_ratio: Tensor<2> =
+                (logp - t2(old, [m, a_len], device)).reshape([m, groups, per_group]).sum_dim(2).reshape([m, groups]);
             let ratio = log_ratio.clone().exp();
-            let adv_t = t1(a_norm, device);
+            let adv_t = t1(a_norm, device).unsqueeze_dim::<2>(1);
             let surr =
                 (ratio.clone() * adv_t.clone()).min_pair(ratio.clone().clamp(1.0 - cfg.clip, 1.0 + cfg.clip) * adv_t);
-            let entropy = log_std.sum().add_scalar(0.5 * (1.0 + LN_2PI) * a_len as f64);
+            let entropy = log_std.mean().add_scalar(0.5 * (1.0 + LN_2PI));
             let loss_a = surr.mean().neg() - entropy.clone().mul_scalar(cfg.entropy_coef);
-            let lr_stats = to_vec(log_ratio);
-            let ratios = to_vec(ratio);
+            let lr = to_vec(log_ratio);
+            // The KL of the whole action per sample: the per-group estimates summed over the
+            // groups (a factorised policy's KL is the sum of its factors'), so that the KL stop
+            // bounds the step of the whole policy whichever ratio clips.
+            let kl = lr.iter().map(|&x| f64::from(x).exp() - 1.0 - f64::from(x)).sum::<f64>() / m as f64;
             sums.actor_loss += f64::from(to_vec(loss_a.clone())[0]);
             sums.entropy += f64::from(to_vec(entropy)[0]);
-            sums.approx_kl -= lr_stats.iter().map(|&x| f64::from(x)).sum::<f64>() / m as f64;
+            sums.approx_kl += kl;
             sums.clip_fraction +=
-                ratios.iter().filter(|&&r| (f64::from(r) - 1.0).abs() > cfg.clip).count() as f64 / m as f64;
-            let grads = GradientsParams::from_grads(loss_a.backward(), &agent.actor);
-            agent.actor = optim_actor.step(cfg.actor_lr, agent.actor.clone(), grads);
-
-            // Critic.
-            let v = agent.values(&agent.critic, &obs, device);
-            let loss_c = (v - t1(r_mb, device)).abs().mean();
-            sums.critic_loss += f64::from(to_vec(loss_c.clone())[0]);
-            let grads = GradientsParams::from_grads(loss_c.backward(), &agent.critic);
-            agent.critic = optim_critic.step(cfg.critic_lr, agent.critic.clone(), grads);
-            batches += 1;
+                lr.iter().filter(|&&x| (f64::from(x).exp() - 1.0).abs() > cfg.clip).count() as f64 / lr.len() as f64;
+            let mut grads = GradientsParams::from_grads(loss_a.backward(), &agent.actor);
+            sums.actor_grad_norm += clip_global_norm(&mut grads, &agent.actor, cfg.max_grad_norm);
+            agent.actor = optim_actor.step(cfg.actor_lr * lr_factor, agent.actor.clone(), grads);
+            actor_batches += 1;
+            epoch_kl += kl;
+            epoch_batches += 1;
+        }
+        if actor_on {
+            sums.epochs += 1;
+            if cfg.target_kl > 0.0 && epoch_kl / epoch_batches.max(1) as f64 > cfg.target_kl {
+                actor_on = false;
+            }
         }
     }
-    let k = batches.max(1) as f64;
+    let (k, ka) = (batches.max(1) as f64, actor_batches.max(1) as f64);
     UpdateStats {
-        actor_loss: sums.actor_loss / k,
+        actor_loss: sums.actor_loss / ka,
         critic_loss: sums.critic_loss / k,
-        entropy: sums.entropy / k,
-        approx_kl: sums.approx_kl / k,
-        clip_fraction: sums.clip_fraction / k,
+        entropy: sums.entropy / ka,
+        approx_kl: sums.approx_kl / ka,
+        clip_fraction: sums.clip_fraction / ka,
+        epochs: sums.epochs,
+        actor_grad_norm: sums.actor_grad_norm / ka,
+        critic_grad_norm: sums.critic_grad_norm / k,
     }
 }

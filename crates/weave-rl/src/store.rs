@@ -20,9 +20,20 @@ pub const POLICY: &str = "policy.bpk";
 /// The card of a policy folder.
 pub const CARD: &str = "card.json";
 
+/// The card format this build writes: 2 since the nets name their conv activation (cards without
+/// a version are 1 and hold ReLU conv layers).
+pub const CARD_VERSION: u32 = 2;
+
+fn card_v1() -> u32 {
+    1
+}
+
 /// What a policy folder says about its policy.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PolicyCard {
+    /// Card format ([`CARD_VERSION`]; 1 when absent).
+    #[serde(default = "card_v1")]
+    pub version: u32,
     /// `bilevel-g` or `bilevel-l`.
     pub controller: String,
     pub scope: Scope,
@@ -99,8 +110,13 @@ impl PpoPolicy {
     /// Load `dir` (card.json + policy.bpk), checking the weights against the card's sha256.
     pub fn load(dir: &Path) -> Result<Self, RlError> {
         let cp = dir.join(CARD);
-        let card: PolicyCard = serde_json::from_slice(&read(&cp)?)
+        let mut card: PolicyCard = serde_json::from_slice(&read(&cp)?)
             .map_err(|e| RlError::Format { path: cp.clone(), why: e.to_string() })?;
+        if card.version < CARD_VERSION {
+            // Written before the nets had settings for their activation and initialisation: the
+            // ReLU conv layers of those trainings (the initialisation does not matter here).
+            card.nets.conv_activation = crate::config::Activation::Relu;
+        }
         let wp: PathBuf = dir.join(POLICY);
         let bytes = read(&wp)?;
         let found = sha256_hex(&bytes);
@@ -108,7 +124,7 @@ impl PpoPolicy {
             return Err(RlError::Checksum { path: wp, expected: card.sha256.clone(), found });
         }
         let device = Device::flex();
-        let mut agent = Agent::new(card.scope, card.layout, &card.nets, &device);
+        let mut agent = Agent::new(card.scope, card.layout, &card.nets, false, &device);
         agent.actor = load_module(agent.actor, bytes, &wp)?;
         Ok(Self { card, agent, device })
     }

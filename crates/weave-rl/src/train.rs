@@ -1,6 +1,16 @@
 //! `weave train upper`: PPO on an [`Environment`], one update per episode, a checkpoint after
 //! every episode.
 //!
+//! Per episode: a rollout with the current policy; the rewards divided by the running standard
+//! deviation of the discounted return (`normalise_rewards`); the critic's values with the fraction
+//! of the episode still to go; GAE with V(s_T) bootstrapped at the time limit (`time_limit =
+//! "bootstrap"`); one PPO update ([`crate::ppo`]) at learning rates annealed over
+//! `lr_anneal_episodes`. `train_log.csv` logs per update the return and its terms, the losses,
+//! the critic's explained variance on the rollout, the KL estimate, the clip fraction, the
+//! entropy, the learning rate, the epochs the KL stop left, the gradient norms, the share of
+//! active conv units, and the time split of the episode (environment, of it the HV predictor,
+//! policy forward passes, update).
+//!
 //! Output folder: `policy.bpk` + `card.json` (the actor after the last finished episode),
 //! `train_log.csv` (one row per episode) and `checkpoint/` (`actor.bpk`, `critic.bpk`, the two
 //! Adam states and `state.json`). Starting again with the same folder and settings resumes after
@@ -11,7 +21,6 @@
 use std::path::Path;
 use std::time::Instant;
 
-use burn::optim::grad_clipping::GradientClippingConfig;
 use burn::optim::AdamConfig;
 use burn::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -19,10 +28,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{to_vec, Agent, ObsLayout};
-use crate::config::{episode_seed, TrainConfig};
+use crate::config::{episode_seed, TimeLimit, TrainConfig};
 use crate::error::RlError;
 use crate::gae::gae;
-use crate::ppo::{sample, update, values, Rollout, UpdateStats};
+use crate::ppo::{sample, update, values, Batch, Rollout, UpdateStats};
 use crate::store::{
     actor_bytes, io, load_module, module_bytes, read, sha256_hex, write_atomic, PolicyCard, CARD, POLICY,
 };
@@ -40,8 +49,15 @@ pub struct Transition {
 /// What PPO needs of an environment.
 pub trait Environment {
     fn layout(&self) -> ObsLayout;
+    /// Upper-level steps of an episode (its time limit).
+    fn episode_steps(&self) -> usize;
     fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, RlError>;
     fn step(&mut self, action: &[f32]) -> Result<Transition, RlError>;
+    /// Wall time the current episode spent predicting HV trajectories so far [s] (0 when the
+    /// environment has no predictor).
+    fn predictor_seconds(&self) -> f64 {
+        0.0
+    }
 }
 
 impl Environment for weave_env::UpperEnv {
@@ -55,8 +71,18 @@ impl Environment for weave_env::UpperEnv {
         }
     }
 
+    fn episode_steps(&self) -> usize {
+        weave_env::UpperEnv::episode_steps(self) as usize
+    }
+
     fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, RlError> {
         Ok(weave_env::UpperEnv::reset(self, seed, penetration)?)
+    }
+
+    fn predictor_seconds(&self) -> f64 {
+        self.controller()
+            .and_then(|c| c.timings().into_iter().find(|(k, _)| k == "control_predict_s").map(|(_, v)| v))
+            .unwrap_or(0.0)
     }
 
     fn step(&mut self, action: &[f32]) -> Result<Transition, RlError> {
@@ -89,6 +115,59 @@ pub struct EpisodeLog {
     pub clip_fraction: f64,
     /// Wall time of the episode (rollout and update) [s].
     pub wall_s: f64,
+    /// 1 - Var(R - V) / Var(R) of the critic's values before the update on the rollout.
+    #[serde(default)]
+    pub explained_variance: f64,
+    /// Actor learning rate of the update.
+    #[serde(default)]
+    pub learning_rate: f64,
+    /// Epochs the update ran (fewer than `update_epochs` after a KL stop).
+    #[serde(default)]
+    pub epochs: usize,
+    /// Mean global gradient norms before clipping.
+    #[serde(default)]
+    pub actor_grad_norm: f64,
+    #[serde(default)]
+    pub critic_grad_norm: f64,
+    /// Share of the actor's second-conv units active on the rollout's observations.
+    #[serde(default)]
+    pub active_units: f64,
+    /// Time split of the episode [s]: environment steps, of which HV prediction, policy forward
+    /// passes and sampling, the update.
+    #[serde(default)]
+    pub env_s: f64,
+    #[serde(default)]
+    pub predictor_s: f64,
+    #[serde(default)]
+    pub policy_s: f64,
+    #[serde(default)]
+    pub update_s: f64,
+}
+
+/// Running mean and variance (Welford) of the discounted return, for reward normalisation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunningStat {
+    pub count: f64,
+    pub mean: f64,
+    pub m2: f64,
+}
+
+impl RunningStat {
+    pub fn push(&mut self, x: f64) {
+        self.count += 1.0;
+        let d = x - self.mean;
+        self.mean += d / self.count;
+        self.m2 += d * (x - self.mean);
+    }
+
+    /// The standard deviation (1 before two values).
+    pub fn std(&self) -> f64 {
+        if self.count < 2.0 {
+            1.0
+        } else {
+            (self.m2 / self.count).sqrt().max(1e-8)
+        }
+    }
 }
 
 /// Where a run stands (checkpoint/state.json).
@@ -98,6 +177,9 @@ pub struct TrainState {
     pub layout: ObsLayout,
     pub episodes_done: usize,
     pub log: Vec<EpisodeLog>,
+    /// The discounted return's running statistics (reward normalisation).
+    #[serde(default)]
+    pub return_stat: RunningStat,
 }
 
 /// What the caller knows about the run, for the card.
@@ -137,8 +219,9 @@ fn rng_for(seed: u64, episode: usize, stream: u64) -> ChaCha8Rng {
     r
 }
 
-fn optimiser(cfg: &TrainConfig) -> burn::optim::ModuleOptimizer {
-    AdamConfig::new().with_grad_clipping(Some(GradientClippingConfig::Norm(cfg.ppo.max_grad_norm as f32))).init()
+/// Adam without its own clipping: the update clips each net's gradient to a global norm.
+fn optimiser(_cfg: &TrainConfig) -> burn::optim::ModuleOptimizer {
+    AdamConfig::new().init()
 }
 
 /// Train on `env` into `out` (resuming from its checkpoint); `on_episode` sees every finished
@@ -156,7 +239,7 @@ pub fn train(
     let ck = out.join("checkpoint");
     std::fs::create_dir_all(&ck).map_err(io(&ck))?;
     let device = Device::flex().autodiff();
-    let mut agent = Agent::seeded(cfg.seed, cfg.scope, layout, &cfg.nets, &device);
+    let mut agent = Agent::seeded(cfg.seed, cfg.scope, layout, &cfg.nets, cfg.ppo.critic_time_input, &device);
     // Burn's CPU kernels run on rayon, and some can split a float reduction over the pool's
     // threads (burn-flex sums of 4M elements and more), where the order of the partial sums
     // depends on how work is stolen. The learner's own operations run in a one-thread pool of
@@ -170,7 +253,13 @@ pub fn train(
     let mut opt_c = optimiser(cfg);
     let state_path = ck.join("state.json");
     let resumed = state_path.exists();
-    let mut st = TrainState { config: cfg.clone(), layout, episodes_done: 0, log: Vec::new() };
+    let mut st = TrainState {
+        config: cfg.clone(),
+        layout,
+        episodes_done: 0,
+        log: Vec::new(),
+        return_stat: RunningStat::default(),
+    };
     if resumed {
         let saved: TrainState = serde_json::from_slice(&read(&state_path)?)
             .map_err(|e| RlError::Format { path: state_path.clone(), why: e.to_string() })?;
@@ -201,18 +290,31 @@ pub fn train(
         let penetration = cfg.penetrations[rng_for(cfg.seed, e, 1).random_range(0..cfg.penetrations.len())];
         let mut noise = rng_for(cfg.seed, e, 2);
         let mut roll = Rollout::default();
+        let horizon = env.episode_steps().max(1) as f32;
         let mut obs = env.reset(sim_seed, penetration)?;
         let log_std = to_vec(agent.log_std(&agent.actor));
-        let mut ret = 0.0;
+        let (mut ret, mut discounted) = (0.0, 0.0);
+        let (mut env_s, mut policy_s) = (0.0, 0.0);
+        let predictor_before = env.predictor_seconds();
         loop {
+            let t_policy = Instant::now();
             let mean = learner.install(|| to_vec(agent.means(&agent.actor, &[&obs], &device)));
             let (action, logp) = sample(&mean, &log_std, &mut noise);
+            policy_s += t_policy.elapsed().as_secs_f64();
+            let t_env = Instant::now();
             let tr = env.step(&action)?;
+            env_s += t_env.elapsed().as_secs_f64();
             ret += tr.reward;
+            // Reward scaling by the running spread of the discounted return (its mean is not
+            // removed: shifting a reward changes what an episode's end is worth).
+            discounted = discounted * cfg.ppo.gamma + tr.reward;
+            st.return_stat.push(discounted);
+            let reward = if cfg.ppo.normalise_rewards { tr.reward / st.return_stat.std() } else { tr.reward };
+            roll.to_go.push(1.0 - roll.obs.len() as f32 / horizon);
             roll.obs.push(std::mem::replace(&mut obs, tr.observation));
             roll.actions.push(action);
             roll.log_probs.push(logp);
-            roll.rewards.push(tr.reward);
+            roll.rewards.push(reward);
             roll.dones.push(tr.done);
             roll.terms.push(tr.terms);
             progress(Progress {
@@ -226,21 +328,36 @@ pub fn train(
                 break;
             }
         }
-        let v = learner.install(|| values(&agent, &roll.obs, &device));
-        let (adv, rets) = gae(&roll.rewards, &v, &roll.dones, 0.0, cfg.ppo.gamma, cfg.ppo.gae_lambda);
+        let t_update = Instant::now();
+        let v = learner.install(|| values(&agent, &roll.obs, &roll.to_go, &device));
+        // At the time limit the traffic goes on: bootstrap with V(s_T) (its time to go is 0), or
+        // treat it as terminal (the paper's).
+        let (dones, last_value) = match cfg.ppo.time_limit {
+            TimeLimit::Terminal => (roll.dones.clone(), 0.0),
+            TimeLimit::Bootstrap => {
+                let tail = 1.0 - roll.obs.len() as f32 / horizon;
+                let last = learner.install(|| values(&agent, std::slice::from_ref(&obs), &[tail], &device))[0];
+                (vec![false; roll.dones.len()], last)
+            }
+        };
+        let (adv, rets) = gae(&roll.rewards, &v, &dones, last_value, cfg.ppo.gamma, cfg.ppo.gae_lambda);
+        let explained_variance = explained_variance(&rets, &v);
+        let lr_factor = cfg.ppo.lr_factor(e);
+        let batch = Batch { rollout: &roll, advantages: &adv, returns: &rets };
         let stats: UpdateStats = learner.install(|| {
             update(
                 &mut agent,
-                &mut opt_a,
-                &mut opt_c,
-                &roll,
-                &adv,
-                &rets,
+                (&mut opt_a, &mut opt_c),
+                &batch,
                 &cfg.ppo,
+                lr_factor,
                 &mut rng_for(cfg.seed, e, 3),
                 &device,
             )
         });
+        let probe: Vec<&[f32]> = roll.obs.iter().step_by((roll.obs.len() / 32).max(1)).map(|o| o.as_slice()).collect();
+        let active_units = learner.install(|| agent.active_share(&probe, &device));
+        let update_s = t_update.elapsed().as_secs_f64();
         let sum = |j: usize| roll.terms.iter().map(|t| t[j]).sum::<f64>();
         st.log.push(EpisodeLog {
             episode: e,
@@ -257,6 +374,16 @@ pub fn train(
             approx_kl: stats.approx_kl,
             clip_fraction: stats.clip_fraction,
             wall_s: start.elapsed().as_secs_f64(),
+            explained_variance,
+            learning_rate: cfg.ppo.actor_lr * lr_factor,
+            epochs: stats.epochs,
+            actor_grad_norm: stats.actor_grad_norm,
+            critic_grad_norm: stats.critic_grad_norm,
+            active_units,
+            env_s,
+            predictor_s: env.predictor_seconds() - predictor_before,
+            policy_s,
+            update_s,
         });
         st.episodes_done += 1;
         write_policy(out, cfg, &st, &agent, info)?;
@@ -265,6 +392,21 @@ pub fn train(
     }
     let card = write_policy(out, cfg, &st, &agent, info)?;
     Ok(Trained { card, log: st.log, resumed })
+}
+
+/// 1 - Var(returns - values) / Var(returns) (NaN when the returns do not vary).
+pub fn explained_variance(returns: &[f64], values: &[f64]) -> f64 {
+    let var = |x: &[f64]| {
+        let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
+        x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64
+    };
+    let resid: Vec<f64> = returns.iter().zip(values).map(|(r, v)| r - v).collect();
+    let vr = var(returns);
+    if vr > 0.0 {
+        1.0 - var(&resid) / vr
+    } else {
+        f64::NAN
+    }
 }
 
 fn checkpoint(
@@ -300,6 +442,7 @@ fn write_policy(
     let returns: Vec<f64> = st.log.iter().map(|l| l.episode_return).collect();
     let last5 = &returns[returns.len().saturating_sub(5)..];
     let card = PolicyCard {
+        version: crate::store::CARD_VERSION,
         controller: if info.controller.is_empty() { cfg.scope.controller().into() } else { info.controller.clone() },
         scope: cfg.scope,
         layout: st.layout,

@@ -85,7 +85,11 @@ fn an_interrupted_run_resumes_to_the_same_policy() {
     let t_split = run(&cfg, &split, 16);
     assert!(t_split.resumed);
     let strip = |t: &weave_rl::Trained| -> Vec<_> {
-        t.log.iter().map(|l| weave_rl::EpisodeLog { wall_s: 0.0, ..l.clone() }).collect()
+        // Everything but the wall-clock times.
+        t.log
+            .iter()
+            .map(|l| weave_rl::EpisodeLog { wall_s: 0.0, env_s: 0.0, policy_s: 0.0, update_s: 0.0, ..l.clone() })
+            .collect()
     };
     assert_eq!(strip(&t_whole), strip(&t_split));
     assert_eq!(probe_actions(&whole), probe_actions(&split));
@@ -143,4 +147,64 @@ fn bad_training_settings_name_the_field() {
     let text = "episodes = 3\nbogus = 1\n";
     let err = toml::from_str::<weave_rl::TrainConfig>(text).unwrap_err().to_string();
     assert!(err.contains("bogus"), "{err}");
+}
+
+#[test]
+fn gae_bootstraps_the_time_limit_with_the_last_value() {
+    // A time limit after three steps: no step is terminal, and V(s_T) = 4 continues the returns.
+    // gamma 0.9, lambda 0.8 (gamma lambda = 0.72):
+    // step 2: delta = 3 + 0.9 * 4 - 1.5 = 5.1, A = 5.1.
+    // step 1: delta = 2 + 0.9 * 1.5 - 1 = 2.35, A = 2.35 + 0.72 * 5.1 = 6.022.
+    // step 0: delta = 1 + 0.9 * 1 - 0.5 = 1.4, A = 1.4 + 0.72 * 6.022 = 5.73584.
+    let (adv, ret) = gae(&[1.0, 2.0, 3.0], &[0.5, 1.0, 1.5], &[false; 3], 4.0, 0.9, 0.8);
+    for (a, w) in adv.iter().zip([5.73584, 6.022, 5.1]) {
+        assert!((a - w).abs() < 1e-12, "{adv:?}");
+    }
+    assert!((ret[2] - 6.6).abs() < 1e-12, "{ret:?}");
+    // Treated as terminal, the last step's advantage loses the bootstrap: 3 - 1.5.
+    let (terminal, _) = gae(&[1.0, 2.0, 3.0], &[0.5, 1.0, 1.5], &[false, false, true], 4.0, 0.9, 0.8);
+    assert!((terminal[2] - 1.5).abs() < 1e-12);
+}
+
+#[test]
+fn the_critic_fits_a_fixed_rollouts_returns() {
+    use burn::prelude::*;
+    use rand::SeedableRng;
+    use weave_rl::ppo::{update, values, Batch, Rollout};
+    use weave_rl::Environment;
+
+    let layout = small_layout();
+    let cfg = toy_config(Scope::Global, 1, 3);
+    let device = Device::flex().autodiff();
+    let mut agent = weave_rl::Agent::seeded(3, Scope::Global, layout, &cfg.nets, true, &device);
+    // 128 observations of the toy env; returns that depend on the observation and the time to go.
+    let mut env = Toy::new(layout, 128);
+    let mut roll = Rollout::default();
+    let mut obs = env.reset(11, 0.5).unwrap();
+    for t in 0..128 {
+        let a = vec![0.0; layout.action_len()];
+        roll.to_go.push(1.0 - t as f32 / 128.0);
+        roll.log_probs.push(vec![0.0; a.len()]);
+        roll.actions.push(a.clone());
+        roll.rewards.push(0.0);
+        roll.dones.push(false);
+        roll.terms.push([0.0; 3]);
+        roll.obs.push(std::mem::replace(&mut obs, env.step(&a).unwrap().observation));
+    }
+    let returns: Vec<f64> = roll
+        .obs
+        .iter()
+        .zip(&roll.to_go)
+        .map(|(o, &g)| 4.0 * (o[..6].iter().map(|&x| f64::from(x)).sum::<f64>() / 6.0 - 0.5) + f64::from(g))
+        .collect();
+    let zeros = vec![0.0; returns.len()];
+    let batch = Batch { rollout: &roll, advantages: &zeros, returns: &returns };
+    let (mut oa, mut oc) = (burn::optim::AdamConfig::new().init(), burn::optim::AdamConfig::new().init());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    for _ in 0..40 {
+        update(&mut agent, (&mut oa, &mut oc), &batch, &cfg.ppo, 1.0, &mut rng, &device);
+    }
+    let v = values(&agent, &roll.obs, &roll.to_go, &device);
+    let ev = weave_rl::explained_variance(&returns, &v);
+    assert!(ev > 0.9, "explained variance {ev}");
 }

@@ -2,7 +2,11 @@
 //! The observation carries a per-episode random pattern (so the nets see varying input); the
 //! reward of a step is -mean((clip(a, -1, 1) - 0.5)^2).
 
+#![allow(dead_code)]
+
 use std::path::Path;
+
+pub mod synthetic;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -34,6 +38,10 @@ impl Toy {
 impl Environment for Toy {
     fn layout(&self) -> ObsLayout {
         self.layout
+    }
+
+    fn episode_steps(&self) -> usize {
+        self.steps
     }
 
     fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, RlError> {

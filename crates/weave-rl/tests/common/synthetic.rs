@@ -1,0 +1,201 @@
+//! A synthetic upper-level environment with a known optimum, shaped like the real one: 3 lanes
+//! of 20 cells, 5 past steps of 3 features per cell, 5 action components per cell (300 in all),
+//! no simulator.
+//!
+//! Each cell c (lane l, index i) has a state d_c(t) in [0, 1], a travelling wave per lane plus
+//! noise:
+//!
+//!   d_c(t) = clamp(0.5 + 0.45 sin(2 pi (i / 20 + phi_l) - omega_l t) + 0.05 n, 0, 1)
+//!
+//! with phases phi_l and speeds omega_l drawn per episode. The observation holds, per cell and
+//! past step, (d, 0.1 + 0.5 d, 1 - d) in the real observation's order (occupancy, count, speed)
+//! and the "penetration" of the episode last. The optimal action of cell c, component j, depends
+//! on the cell's own state and on its neighbours' on the lane:
+//!
+//!   a*_{c,j} = clamp(b_j + k_j (d_c - 1/2) + m_j (d_{c+1} - d_{c-1}), -0.9, 0.9)
+//!
+//! and the reward couples neighbouring cells, so that it does not separate per cell:
+//!
+//!   r = -alpha [ mean_{c,j} (a_{c,j} - a*_{c,j})^2
+//!                + mean_{(c, c+1) on a lane, j} ((a_{c,j} - a_{c+1,j}) - (a*_{c,j} - a*_{c+1,j}))^2 ]
+//!       + sigma e,   e ~ N(0, 1), shared by all cells
+//!
+//! with a = clip(action, -1, 1). Action 0 is far from the optimum (the offsets b_j), the constant
+//! best action closes only part of the gap (the state terms carry the rest), and sigma = 0.5 is
+//! the spread of the real reward per step, which its miss term dominates (-2 per miss at about
+//! 0.07 misses per 1-s step at 60 %: 2 sqrt(0.07) = 0.53).
+
+#![allow(dead_code)]
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use weave_rl::{Environment, ObsLayout, RlError, Transition};
+
+pub const LANES: usize = 3;
+pub const CELLS_PER_LANE: usize = 20;
+pub const DEPTH: usize = 5;
+pub const PER_CELL: usize = 5;
+const B: [f32; PER_CELL] = [0.3, -0.3, 0.3, 0.3, -0.3];
+const K: [f32; PER_CELL] = [1.0, -0.8, 0.6, -1.0, 0.8];
+const M: [f32; PER_CELL] = [0.6, 0.4, -0.6, 0.0, 0.5];
+
+pub struct Synthetic {
+    pub steps: usize,
+    /// Reward weight alpha and noise sigma.
+    pub alpha: f64,
+    pub sigma: f64,
+    t: usize,
+    rng: ChaCha8Rng,
+    phase: [f32; LANES],
+    omega: [f32; LANES],
+    pen: f32,
+    /// Past states, newest first: DEPTH frames of cells.
+    history: Vec<Vec<f32>>,
+}
+
+impl Synthetic {
+    pub fn new(steps: usize) -> Self {
+        Self {
+            steps,
+            alpha: 10.0,
+            sigma: 0.5,
+            t: 0,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            phase: [0.0; LANES],
+            omega: [0.0; LANES],
+            pen: 0.0,
+            history: Vec::new(),
+        }
+    }
+
+    pub fn layout() -> ObsLayout {
+        ObsLayout { lanes: LANES, cells_per_lane: CELLS_PER_LANE, depth: DEPTH, per_cell: PER_CELL }
+    }
+
+    fn state(&mut self) -> Vec<f32> {
+        let t = self.t as f32;
+        let mut d = Vec::with_capacity(LANES * CELLS_PER_LANE);
+        for l in 0..LANES {
+            for i in 0..CELLS_PER_LANE {
+                let n: f32 = self.rng.sample(StandardNormal);
+                let x = i as f32 / CELLS_PER_LANE as f32 + self.phase[l];
+                let v = 0.5 + 0.45 * (std::f32::consts::TAU * x - self.omega[l] * t).sin() + 0.05 * n;
+                d.push(v.clamp(0.0, 1.0));
+            }
+        }
+        d
+    }
+
+    fn observation(&self) -> Vec<f32> {
+        let n = LANES * CELLS_PER_LANE;
+        let mut o = vec![0.0f32; 3 * n * DEPTH + 1];
+        for (h, frame) in self.history.iter().enumerate() {
+            for (c, &d) in frame.iter().enumerate() {
+                for (f, v) in [d, 0.1 + 0.5 * d, 1.0 - d].into_iter().enumerate() {
+                    o[(f * n + c) * DEPTH + h] = v;
+                }
+            }
+        }
+        o[3 * n * DEPTH] = self.pen;
+        o
+    }
+
+    /// The optimal action of the current state.
+    pub fn optimum(&self) -> Vec<f32> {
+        let d = &self.history[0];
+        let mut a = Vec::with_capacity(d.len() * PER_CELL);
+        for l in 0..LANES {
+            for i in 0..CELLS_PER_LANE {
+                let at = |k: isize| {
+                    let j = i as isize + k;
+                    if (0..CELLS_PER_LANE as isize).contains(&j) {
+                        d[l * CELLS_PER_LANE + j as usize]
+                    } else {
+                        d[l * CELLS_PER_LANE + i]
+                    }
+                };
+                for j in 0..PER_CELL {
+                    a.push((B[j] + K[j] * (at(0) - 0.5) + M[j] * (at(1) - at(-1))).clamp(-0.9, 0.9));
+                }
+            }
+        }
+        a
+    }
+
+    /// The noiseless reward of `action` in the current state.
+    pub fn loss(&self, action: &[f32]) -> f64 {
+        let opt = self.optimum();
+        let a: Vec<f32> = action.iter().map(|x| x.clamp(-1.0, 1.0)).collect();
+        let own = a.iter().zip(&opt).map(|(x, y)| f64::from(x - y).powi(2)).sum::<f64>() / a.len() as f64;
+        let (mut pair, mut pairs) = (0.0, 0usize);
+        for l in 0..LANES {
+            for i in 0..CELLS_PER_LANE - 1 {
+                for j in 0..PER_CELL {
+                    let k0 = (l * CELLS_PER_LANE + i) * PER_CELL + j;
+                    let k1 = k0 + PER_CELL;
+                    pair += f64::from((a[k0] - a[k1]) - (opt[k0] - opt[k1])).powi(2);
+                    pairs += 1;
+                }
+            }
+        }
+        own + pair / pairs as f64
+    }
+}
+
+impl Environment for Synthetic {
+    fn layout(&self) -> ObsLayout {
+        Self::layout()
+    }
+
+    fn episode_steps(&self) -> usize {
+        self.steps
+    }
+
+    fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, RlError> {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.t = 0;
+        self.pen = penetration as f32;
+        for l in 0..LANES {
+            self.phase[l] = self.rng.random_range(0.0..1.0);
+            self.omega[l] = self.rng.random_range(0.05..0.25);
+        }
+        let first = self.state();
+        self.history = vec![first; DEPTH];
+        Ok(self.observation())
+    }
+
+    fn step(&mut self, action: &[f32]) -> Result<Transition, RlError> {
+        let noise: f64 = self.rng.sample(StandardNormal);
+        let reward = -self.alpha * self.loss(action) + self.sigma * noise;
+        self.t += 1;
+        let next = self.state();
+        self.history.insert(0, next);
+        self.history.truncate(DEPTH);
+        Ok(Transition {
+            observation: self.observation(),
+            reward,
+            terms: [reward, 0.0, 0.0],
+            done: self.t >= self.steps,
+        })
+    }
+}
+
+/// The noiseless return of `act` (observation -> action) over the episodes of `seeds`, and of
+/// action 0 and of the optimum on the same episodes.
+pub fn evaluate(seeds: &[u64], steps: usize, mut act: impl FnMut(&[f32]) -> Vec<f32>) -> (f64, f64, f64) {
+    let (mut policy, mut zero, mut best) = (0.0, 0.0, 0.0);
+    for &s in seeds {
+        let mut env = Synthetic::new(steps);
+        let mut obs = env.reset(s, 0.6).unwrap();
+        for _ in 0..steps {
+            let a = act(&obs);
+            policy -= env.alpha * env.loss(&a);
+            zero -= env.alpha * env.loss(&vec![0.0; a.len()]);
+            best -= env.alpha * env.loss(&env.optimum());
+            obs = env.step(&a).unwrap().observation;
+        }
+    }
+    let n = seeds.len() as f64;
+    (policy / n, zero / n, best / n)
+}
