@@ -18,9 +18,14 @@ fn temp_dir(name: &str) -> PathBuf {
 
 /// A 10-second MPC run at 50 % on the scenario file `scenario`.
 fn mpc_run(scenario: &std::path::Path) -> RunSpec {
+    short_run(&scenario.display().to_string(), Benchmark::Mpc)
+}
+
+/// A 10-second run of `benchmark` at 50 % on `scenario`, seed 101.
+fn short_run(scenario: &str, benchmark: Benchmark) -> RunSpec {
     RunSpec {
-        scenario: scenario.display().to_string(),
-        benchmark: Benchmark::Mpc,
+        scenario: scenario.into(),
+        benchmark,
         penetration: 0.5,
         seed: 101,
         overrides: Overrides {
@@ -84,19 +89,7 @@ fn a_behaviour_change_that_keeps_every_setting_makes_a_finished_run_stale() {
     // changes what the CAVs do but not the settings' TOML, as a code change would.
     let root = temp_dir("behaviour");
     let runner = Runner::new(root.join("out"), 1, false, "cv");
-    let r = RunSpec {
-        scenario: "basel-peak".into(),
-        benchmark: Benchmark::HlcL,
-        penetration: 0.5,
-        seed: 101,
-        overrides: Overrides {
-            penetration: Some(0.5),
-            duration_s: Some(10.0),
-            warmup_s: Some(0.0),
-            ..Default::default()
-        },
-        settings: Default::default(),
-    };
+    let r = short_run("basel-peak", Benchmark::HlcL);
     runner.run(std::slice::from_ref(&r)).unwrap();
     assert!(runner.is_finished(&r));
     let recorded = std::fs::read_to_string(runner.run_dir(&r).join(FINGERPRINT)).unwrap();

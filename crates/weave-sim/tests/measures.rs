@@ -9,37 +9,8 @@ use weave_sim::capacity::breakdown;
 use weave_sim::detectors::AggregateRow;
 use weave_sim::safety::time_to_collision;
 use weave_sim::time_spent::TimeSpent;
-use weave_sim::{Command, Controller, Simulation, WorldView};
-
-/// CAVs driven like HVs.
-struct Hdm;
-impl Controller for Hdm {
-    fn name(&self) -> &str {
-        "hdm"
-    }
-    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
-        for (o, &s) in out.iter_mut().zip(cavs) {
-            *o = weave_sim::driver::human_command(view, s);
-        }
-    }
-}
-
-/// CAVs that never change lanes: another controller on the same demand.
-struct KeepLane;
-impl Controller for KeepLane {
-    fn name(&self) -> &str {
-        "keep-lane"
-    }
-    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
-        for (o, &s) in out.iter_mut().zip(cavs) {
-            let mut c = weave_sim::driver::human_command(view, s);
-            c.target_lane = None;
-            c.request_lane = None;
-            c.steer = 0.0;
-            *o = c;
-        }
-    }
-}
+use common::{Cruise, Hdm};
+use weave_sim::{Controller, Simulation};
 
 #[test]
 fn correct_exit_flow_leaves_out_the_misses() {
@@ -155,7 +126,7 @@ fn two_controllers_at_one_rate_and_seed_get_the_same_arrivals_fleet_and_drivers(
         (seen, sim.arrivals().to_vec())
     };
     let (a, arrivals_a) = trips(&mut Hdm);
-    let (b, arrivals_b) = trips(&mut KeepLane);
+    let (b, arrivals_b) = trips(&mut Cruise);
     assert_eq!(arrivals_a, arrivals_b, "the arrival lists differ");
     let common: Vec<_> = a.keys().filter(|k| b.contains_key(k)).collect();
     assert!(common.len() > 400, "only {} vehicles in both runs", common.len());

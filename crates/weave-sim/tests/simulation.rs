@@ -1,36 +1,8 @@
 mod common;
 
 use weave_sim::output::{write_run, TrajectoryWriter};
-use weave_sim::{Command, Controller, Simulation, VehicleKind, WorldView};
-
-/// CAVs driven like HVs (the HDM controller lives in weave-control; the sim tests stay local).
-struct Hdm;
-impl Controller for Hdm {
-    fn name(&self) -> &str {
-        "hdm"
-    }
-    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
-        for (o, &s) in out.iter_mut().zip(cavs) {
-            *o = weave_sim::driver::human_command(view, s);
-        }
-    }
-}
-
-/// CAVs that keep their lane and speed: a different controller for the arrival-process test.
-struct Cruise;
-impl Controller for Cruise {
-    fn name(&self) -> &str {
-        "cruise"
-    }
-    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
-        for (o, &s) in out.iter_mut().zip(cavs) {
-            let mut c = weave_sim::driver::human_command(view, s);
-            c.target_lane = None;
-            c.steer = 0.0;
-            *o = c;
-        }
-    }
-}
+use common::{Cruise, Hdm};
+use weave_sim::{Simulation, VehicleKind};
 
 #[test]
 fn lone_onramp_vehicle_completes_its_change_inside_the_zone() {

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use weave_sim::spec::InitialVehicleSpec;
-use weave_sim::ScenarioSpec;
+use weave_sim::{Command, Controller, ScenarioSpec, WorldView};
 
 /// The default scenario without demand, for placing single vehicles.
 pub fn empty_basel(duration: f64) -> ScenarioSpec {
@@ -27,4 +27,33 @@ pub fn peak(minutes: f64) -> ScenarioSpec {
     s.warmup_s = 300.0;
     s.duration_s = minutes * 60.0;
     s
+}
+
+/// CAVs driven like HVs (the HDM controller lives in weave-control; the sim tests stay local).
+pub struct Hdm;
+impl Controller for Hdm {
+    fn name(&self) -> &str {
+        "hdm"
+    }
+    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
+        for (o, &s) in out.iter_mut().zip(cavs) {
+            *o = weave_sim::driver::human_command(view, s);
+        }
+    }
+}
+
+/// CAVs that keep their lane and speed: a different controller for the arrival-process test.
+pub struct Cruise;
+impl Controller for Cruise {
+    fn name(&self) -> &str {
+        "cruise"
+    }
+    fn control(&mut self, view: &WorldView<'_>, cavs: &[usize], out: &mut [Command]) {
+        for (o, &s) in out.iter_mut().zip(cavs) {
+            let mut c = weave_sim::driver::human_command(view, s);
+            c.target_lane = None;
+            c.steer = 0.0;
+            *o = c;
+        }
+    }
 }
