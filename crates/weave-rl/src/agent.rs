@@ -14,7 +14,7 @@ use burn::prelude::*;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::{NetConfig, Scope};
-use crate::nets::{Actor, Critic, InputShape, CHANNELS};
+use crate::nets::{Actor, Critic, InputShape, Tiling, CHANNELS};
 
 /// Where the numbers of an observation are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -173,7 +173,11 @@ impl Agent {
         device: &Device,
     ) -> Self {
         let actor = match scope {
-            Scope::Global => Actor::new(nets, layout.global_shape(), layout.action_len(), rng, device),
+            Scope::Global => {
+                let tiling =
+                    Tiling { lanes: layout.lanes, cells_per_lane: layout.cells_per_lane, per_cell: layout.per_cell };
+                Actor::global(nets, layout.global_shape(), tiling, rng, device)
+            }
             Scope::Local { window } => Actor::new(nets, layout.local_shape(window), layout.per_cell, rng, device),
         };
         let critic = Critic::new(nets, layout.critic_shape(critic_time), rng, device);
@@ -203,8 +207,8 @@ impl Agent {
     /// Log standard deviations per action component [A].
     pub fn log_std(&self, actor: &Actor) -> Tensor<1> {
         match self.scope {
-            Scope::Global => actor.log_std(),
-            Scope::Local { .. } => actor.log_std().repeat_dim(0, self.layout.cells()),
+            Scope::Global if !actor.is_tiled() => actor.log_std(),
+            _ => actor.log_std().repeat_dim(0, self.layout.cells()),
         }
     }
 

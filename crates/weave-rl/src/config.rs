@@ -50,6 +50,21 @@ pub enum Activation {
     LeakyRelu,
 }
 
+/// How Bi-Level-G's actor turns its hidden state into the 300 means.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActorHead {
+    /// One linear layer from the last hidden layer to every cell's components (the paper's):
+    /// 300 outputs with weights of their own. On the synthetic env it drifts away from action 0
+    /// instead of learning: each output gets one scalar reward's signal against 299 others' noise.
+    Dense,
+    /// One small net shared by the cells (the default): each cell's components from its own conv
+    /// features, the global hidden state as context and its position (lane, index), with the
+    /// log-std shared by the cells: the gradient of every sample pools all 60 cells.
+    #[default]
+    Tiled,
+}
+
 /// The critic's loss on the (normalised) returns.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -108,6 +123,11 @@ pub struct NetConfig {
     /// activations, 5/3 before tanh, 0.01 for the actor's means, 1 for the value) and zero biases
     /// (true); false: burn's default initialisation with zero output layers (the paper's runs).
     pub orthogonal_init: bool,
+    /// Bi-Level-G's action head (`tiled`: shared by the cells; `dense`, the paper's). Bi-Level-L
+    /// is tiled by construction.
+    pub actor_head: ActorHead,
+    /// Hidden widths of the tiled head (64, 64).
+    pub tiled_hidden: [usize; 2],
 }
 
 impl Default for NetConfig {
@@ -119,6 +139,8 @@ impl Default for NetConfig {
             init_log_std: -1.0,
             conv_activation: Activation::LeakyRelu,
             orthogonal_init: true,
+            actor_head: ActorHead::Tiled,
+            tiled_hidden: [64, 64],
         }
     }
 }
@@ -127,7 +149,12 @@ impl NetConfig {
     /// The nets of the policies trained before the trainer's remedies (ReLU conv layers, burn's
     /// default initialisation): what a policy card without a version holds.
     pub fn legacy() -> Self {
-        Self { conv_activation: Activation::Relu, orthogonal_init: false, ..Self::default() }
+        Self {
+            conv_activation: Activation::Relu,
+            orthogonal_init: false,
+            actor_head: ActorHead::Dense,
+            ..Self::default()
+        }
     }
 }
 
@@ -313,7 +340,11 @@ impl TrainConfig {
             return bad("ppo.minibatch", "must be at least 1".into());
         }
         let n = &self.nets;
-        if n.conv_channels == 0 || n.actor_hidden.contains(&0) || n.critic_hidden.contains(&0) {
+        if n.conv_channels == 0
+            || n.actor_hidden.contains(&0)
+            || n.critic_hidden.contains(&0)
+            || n.tiled_hidden.contains(&0)
+        {
             return bad("nets", "channel and layer widths must be at least 1".into());
         }
         if !n.init_log_std.is_finite() {

@@ -24,7 +24,7 @@ use burn::prelude::*;
 use burn::tensor::activation::{leaky_relu, relu, tanh};
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::{Activation, NetConfig};
+use crate::config::{Activation, ActorHead, NetConfig};
 use crate::init::orthogonal;
 
 /// Input geometry of a net: the grid (rows x columns, 3 channels) and the extra inputs.
@@ -84,11 +84,18 @@ impl ConvTrunk {
         }
     }
 
+    /// grid [B, 3, H, W] -> features [B, channels, H, W].
+    fn features(&self, grid: Tensor<4>) -> Tensor<4> {
+        self.act(self.c2.forward(self.act(self.c1.forward(grid))))
+    }
+
     /// grid [B, 3, H, W], extras [B, E] -> [B, channels H W + E].
     fn forward(&self, grid: Tensor<4>, extras: Tensor<2>) -> Tensor<2> {
-        let [b, _, _, _] = grid.dims();
-        let y = self.act(self.c2.forward(self.act(self.c1.forward(grid))));
-        let [_, c, h, w] = y.dims();
+        Self::flatten(self.features(grid), extras)
+    }
+
+    fn flatten(y: Tensor<4>, extras: Tensor<2>) -> Tensor<2> {
+        let [b, c, h, w] = y.dims();
         Tensor::cat(vec![y.reshape([b, c * h * w]), extras], 1)
     }
 
@@ -121,17 +128,50 @@ fn mlp(widths: &[usize], cfg: &NetConfig, rng: &mut ChaCha8Rng, device: &Device)
     widths.windows(2).map(|w| linear(w[0], w[1], cfg, TANH_GAIN, false, rng, device)).collect()
 }
 
+/// Where the cells of a tiled head are: lanes x cells per lane rows of the grid, lane-major.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tiling {
+    pub lanes: usize,
+    pub cells_per_lane: usize,
+    pub per_cell: usize,
+}
+
+impl Tiling {
+    /// Per row of the grid: a one-hot of the lane and the index i / (cells per lane - 1).
+    fn positions(&self, batch: usize, device: &Device) -> Tensor<2> {
+        let (lanes, cpl) = (self.lanes, self.cells_per_lane);
+        let width = lanes + 1;
+        let mut v = vec![0.0f32; batch * lanes * cpl * width];
+        for b in 0..batch {
+            for l in 0..lanes {
+                for i in 0..cpl {
+                    let row = (b * lanes + l) * cpl + i;
+                    v[row * width + l] = 1.0;
+                    v[row * width + lanes] = if cpl > 1 { i as f32 / (cpl - 1) as f32 } else { 0.0 };
+                }
+            }
+        }
+        Tensor::from_data(TensorData::new(v, vec![batch * lanes * cpl, width]), device)
+    }
+}
+
 /// The Gaussian policy.
 #[derive(Module, Debug)]
 pub struct Actor {
     pub(crate) trunk: ConvTrunk,
     hidden: Vec<Linear>,
+    /// The means: from the last hidden layer (dense) or from the tiled head's last layer.
     mean: Linear,
+    /// The tiled head's hidden layers (empty for a dense head).
+    cell_layers: Vec<Linear>,
     pub(crate) log_std: Param<Tensor<1>>,
+    #[module(skip)]
+    tiling: Option<Tiling>,
 }
 
 impl Actor {
-    /// A new actor; `rng` draws the orthogonal weights (burn's generator the others).
+    /// A new actor with a dense head of `outputs` means; `rng` draws the orthogonal weights
+    /// (burn's generator the others).
     pub fn new(cfg: &NetConfig, input: InputShape, outputs: usize, rng: &mut ChaCha8Rng, device: &Device) -> Self {
         let flat = cfg.conv_channels * input.rows * input.cols + input.extras;
         let widths = [flat, cfg.actor_hidden[0], cfg.actor_hidden[1], cfg.actor_hidden[2]];
@@ -139,20 +179,60 @@ impl Actor {
             trunk: ConvTrunk::new(cfg, rng, device),
             hidden: mlp(&widths, cfg, rng, device),
             mean: linear(cfg.actor_hidden[2], outputs, cfg, 0.01, true, rng, device),
+            cell_layers: Vec::new(),
             log_std: Param::from_tensor(Tensor::full([outputs], cfg.init_log_std, device)),
+            tiling: None,
         }
+    }
+
+    /// A new actor over the global grid with the tiled head of `cfg` (or the dense one when
+    /// `cfg.actor_head` is dense): each cell's `per_cell` means from its conv features (channels x
+    /// D), the last hidden layer as context and its position.
+    pub fn global(cfg: &NetConfig, input: InputShape, tiling: Tiling, rng: &mut ChaCha8Rng, device: &Device) -> Self {
+        if cfg.actor_head == ActorHead::Dense {
+            return Self::new(cfg, input, tiling.lanes * tiling.cells_per_lane * tiling.per_cell, rng, device);
+        }
+        let flat = cfg.conv_channels * input.rows * input.cols + input.extras;
+        let widths = [flat, cfg.actor_hidden[0], cfg.actor_hidden[1], cfg.actor_hidden[2]];
+        let cell_in = cfg.conv_channels * input.cols + cfg.actor_hidden[2] + tiling.lanes + 1;
+        let cell_widths = [cell_in, cfg.tiled_hidden[0], cfg.tiled_hidden[1]];
+        Self {
+            trunk: ConvTrunk::new(cfg, rng, device),
+            hidden: mlp(&widths, cfg, rng, device),
+            cell_layers: mlp(&cell_widths, cfg, rng, device),
+            mean: linear(cfg.tiled_hidden[1], tiling.per_cell, cfg, 0.01, true, rng, device),
+            log_std: Param::from_tensor(Tensor::full([tiling.per_cell], cfg.init_log_std, device)),
+            tiling: Some(tiling),
+        }
+    }
+
+    /// Whether the head is shared by the cells (its log-std then has one entry per component).
+    pub fn is_tiled(&self) -> bool {
+        self.tiling.is_some()
     }
 
     /// The means [B, O].
     pub fn forward(&self, grid: Tensor<4>, extras: Tensor<2>) -> Tensor<2> {
-        let mut x = self.trunk.forward(grid, extras);
+        let y = self.trunk.features(grid);
+        let [b, c, h, w] = y.dims();
+        let mut x = ConvTrunk::flatten(y.clone(), extras);
         for l in &self.hidden {
             x = tanh(l.forward(x));
         }
-        self.mean.forward(x)
+        let Some(tiling) = self.tiling else { return self.mean.forward(x) };
+        // Per cell: its own features [B H, C W], the context repeated, its position.
+        let [_, k] = x.dims();
+        let own = y.swap_dims(1, 2).reshape([b * h, c * w]);
+        let context = x.unsqueeze_dim::<3>(1).repeat_dim(1, h).reshape([b * h, k]);
+        let device = own.device();
+        let mut z = Tensor::cat(vec![own, context, tiling.positions(b, &device)], 1);
+        for l in &self.cell_layers {
+            z = tanh(l.forward(z));
+        }
+        self.mean.forward(z).reshape([b, h * tiling.per_cell])
     }
 
-    /// The log standard deviations [O].
+    /// The log standard deviations [O] (of one cell for a tiled head).
     pub fn log_std(&self) -> Tensor<1> {
         self.log_std.val()
     }

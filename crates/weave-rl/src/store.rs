@@ -116,6 +116,7 @@ impl PpoPolicy {
             // Written before the nets had settings for their activation and initialisation: the
             // ReLU conv layers of those trainings (the initialisation does not matter here).
             card.nets.conv_activation = crate::config::Activation::Relu;
+            card.nets.actor_head = crate::config::ActorHead::Dense;
         }
         let wp: PathBuf = dir.join(POLICY);
         let bytes = read(&wp)?;

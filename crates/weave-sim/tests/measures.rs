@@ -5,11 +5,11 @@ mod common;
 
 use std::collections::BTreeMap;
 
+use common::{Cruise, Hdm};
 use weave_sim::capacity::breakdown;
 use weave_sim::detectors::AggregateRow;
 use weave_sim::safety::time_to_collision;
 use weave_sim::time_spent::TimeSpent;
-use common::{Cruise, Hdm};
 use weave_sim::{Controller, Simulation};
 
 #[test]

@@ -1,7 +1,7 @@
 mod common;
 
-use weave_sim::output::{write_run, TrajectoryWriter};
 use common::{Cruise, Hdm};
+use weave_sim::output::{write_run, TrajectoryWriter};
 use weave_sim::{Simulation, VehicleKind};
 
 #[test]
