@@ -195,8 +195,10 @@ pub struct PpoConfig {
     pub critic_time_input: bool,
     /// The probability ratio of the surrogate: `per_cell` (default) or `joint` (the paper's).
     pub ratio: RatioKind,
-    /// Stop the update's epochs once an epoch's mean KL estimate of the whole action (the sum over
-    /// the ratio groups of (r - 1) - log r) exceeds this (0.02; 0: never).
+    /// Stop the actor's epochs once an epoch's mean KL estimate of the whole action (the sum over
+    /// the ratio groups of (r - 1) - log r) exceeds this (0.1, about 3e-4 per component; 0:
+    /// never). On the synthetic env 0.02 stopped every update after one or two epochs and learnt
+    /// half as fast.
     pub target_kl: f64,
     /// Episodes over which both learning rates fall linearly to a tenth, constant after (200;
     /// 0: constant). A fixed horizon rather than the run's episode count, so that training on
@@ -222,7 +224,7 @@ impl Default for PpoConfig {
             time_limit: TimeLimit::Bootstrap,
             critic_time_input: true,
             ratio: RatioKind::PerCell,
-            target_kl: 0.02,
+            target_kl: 0.1,
             lr_anneal_episodes: 200,
         }
     }

@@ -56,7 +56,7 @@ fn config(seed: u64, episodes: usize) -> TrainConfig {
 /// A comparison of settings on the synthetic env, printed (`cargo test --release -p weave-rl
 /// --test synthetic -- --ignored --nocapture`; WEAVE_SYNTH_EPISODES, WEAVE_SYNTH_STEPS and
 /// WEAVE_SYNTH_VARIANTS, a comma-separated list of default, legacy, joint, terminal, absolute,
-/// relu, raw, init, lowlr, local, legacy-local, tiled; WEAVE_SYNTH_ALPHA and WEAVE_SYNTH_SIGMA set the
+/// relu, raw, init, lowlr, highlr, loosekl, nokl, fast, local, legacy-local, dense; WEAVE_SYNTH_ALPHA and WEAVE_SYNTH_SIGMA set the
 /// reward's weight and noise, WEAVE_SYNTH_VERBOSE prints every update; training seeds 1-3).
 #[test]
 #[ignore]
@@ -80,13 +80,20 @@ fn compare_settings_on_the_synthetic_env() {
                 "relu" => cfg.nets.conv_activation = weave_rl::config::Activation::Relu,
                 "init" => cfg.nets.orthogonal_init = false,
                 "local" => cfg.scope = Scope::Local { window: 1 },
-                "tiled" => cfg.nets.actor_head = weave_rl::config::ActorHead::Tiled,
+                "dense" => cfg.nets.actor_head = weave_rl::config::ActorHead::Dense,
                 "legacy-local" => {
                     cfg.ppo = PpoConfig::legacy();
                     cfg.nets = NetConfig::legacy();
                     cfg.scope = Scope::Local { window: 1 };
                 }
                 "lowlr" => cfg.ppo.actor_lr = 3e-5,
+                "highlr" => cfg.ppo.actor_lr = 1e-3,
+                "loosekl" => cfg.ppo.target_kl = 0.1,
+                "nokl" => cfg.ppo.target_kl = 0.0,
+                "fast" => {
+                    cfg.ppo.target_kl = 0.1;
+                    cfg.ppo.actor_lr = 1e-3;
+                }
                 other => panic!("unknown variant {other}"),
             }
             let out = tmp(&format!("{variant}-{seed}"));
