@@ -6,7 +6,9 @@ upper-level steps, then the penetration rate (layout in docs/upper.md). Action: 
 (5 * cells,))``: per cell the MPC weights (effort, exit-x, exit-y, vel, acc) as
 conventional x 10^a (3 per cell, HLC parameters, with ``lower="hlc"``). One ``step`` holds the
 action for one upper-level period (1 s: five 0.2-s simulation steps). The reward is
-speed + flow - 2 misses; its terms are in ``info``. ``reset(seed=...)`` is deterministic; the
+speed + flow - 2 misses, the flow term counting the vehicles that leave on their destination
+(``[reward] flow = "exits"`` in the env config for the paper's, which counts every passage;
+docs/upper.md); its terms are in ``info``. ``reset(seed=...)`` is deterministic; the
 penetration rate of an episode comes from ``options={"penetration": p}`` or the env's
 ``penetration`` argument, or is drawn from ``penetrations`` with the reset's seed.
 
