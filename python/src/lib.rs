@@ -43,7 +43,10 @@ impl Scenario {
     #[staticmethod]
     fn builtin(name: &str) -> PyResult<Self> {
         if !setup::BUILT_IN_SCENARIOS.contains(&name) {
-            return Err(value_err(format!("no built-in scenario `{name}`; known: {}", setup::BUILT_IN_SCENARIOS.join(", "))));
+            return Err(value_err(format!(
+                "no built-in scenario `{name}`; known: {}",
+                setup::BUILT_IN_SCENARIOS.join(", ")
+            )));
         }
         setup::scenario(name).map(|spec| Self { spec }).map_err(value_err)
     }
@@ -115,18 +118,12 @@ fn run_simulation(
 ) -> Result<String, AnyError> {
     let o = setup::Overrides { penetration: Some(penetration), duration_s: duration, ..Default::default() };
     let spec = setup::apply(spec, &o)?;
-    let upper = setup::BILEVEL_CONTROLLERS.contains(&controller);
-    let pred: Box<dyn weave_control::TrajectoryPredictor> =
-        if controller == "mpc" || (upper && controller != "hlc-g") {
-            setup::predictor(predictor, None)?
-        } else {
-            Box::new(weave_control::ConstantVelocity)
-        };
-    let (mut c, spec) = if upper {
-        setup::bilevel(controller, None, pred, spec, policy)?
-    } else {
-        (setup::controller(controller, &weave_control::ControllerSettings::default(), pred, &spec)?, spec)
-    };
+    let kind: weave_control::ControllerKind =
+        controller.parse::<weave_control::ControllerKind>().map_err(AnyError::from)?;
+    let settings = weave_control::ControllerSettings::default();
+    let source =
+        setup::ControllerSource { settings: &settings, predictor, predictor_model: None, policy, solver: None };
+    let (mut c, spec) = setup::build_controller(kind, &source, spec)?;
     let mut sim = Simulation::new(spec, seed)?;
     let start = Instant::now();
     sim.run(c.as_mut(), |_| {});
@@ -184,7 +181,12 @@ impl UpperEnv {
     /// (HLC-G).
     #[new]
     #[pyo3(signature = (scenario=None, predictor="evolve", config=None, lower=None))]
-    fn new(scenario: Option<&Bound<'_, PyAny>>, predictor: &str, config: Option<&str>, lower: Option<&str>) -> PyResult<Self> {
+    fn new(
+        scenario: Option<&Bound<'_, PyAny>>,
+        predictor: &str,
+        config: Option<&str>,
+        lower: Option<&str>,
+    ) -> PyResult<Self> {
         let spec = match scenario {
             None => setup::scenario("basel-peak").map_err(value_err)?,
             s => spec_of(s)?,
@@ -280,7 +282,10 @@ fn experiment_runs(file: PathBuf, quick: bool) -> PyResult<Vec<String>> {
 fn make_run(py: Python<'_>, file: PathBuf, key: &str, out: PathBuf, quick: bool, predictor: &str) -> PyResult<bool> {
     let e = experiment(&file, quick)?;
     let runs = weave_experiments::grid::runs_of(&e);
-    let r = runs.into_iter().find(|r| r.key() == key).ok_or_else(|| value_err(format!("no run `{key}` in {}", file.display())))?;
+    let r = runs
+        .into_iter()
+        .find(|r| r.key() == key)
+        .ok_or_else(|| value_err(format!("no run `{key}` in {}", file.display())))?;
     let rn = runner(&out, predictor);
     py.allow_threads(move || rn.ensure(&r)).map_err(value_err)
 }

@@ -16,7 +16,7 @@ pub struct SimulateArgs {
     pub scenario: Option<PathBuf>,
     /// Controller of the CAVs (hdm, hlc-l, hlc-g, mpc, bilevel-g, bilevel-l).
     #[arg(long, default_value = "hdm")]
-    pub controller: String,
+    pub controller: weave_control::ControllerKind,
     /// Policy folder of `--controller bilevel-g|bilevel-l|hlc-g` (from `weave train upper`; default
     /// the shipped models/<controller>).
     #[arg(long)]
@@ -110,14 +110,6 @@ fn progress_bar(total: u64, quiet: bool) -> ProgressBar {
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
     let spec = load_scenario(a.scenario.as_ref(), a.penetration, a.duration)?;
-    // The predictor only matters to the MPC; the other controllers need no model file.
-    let bilevel = weave_experiments::setup::BILEVEL_CONTROLLERS.contains(&a.controller.as_str());
-    let predictor: Box<dyn weave_control::TrajectoryPredictor> =
-        if a.controller == "mpc" || (bilevel && a.controller != "hlc-g") {
-            weave_experiments::setup::predictor(&a.predictor, a.predictor_model.as_deref())?
-        } else {
-            Box::new(weave_control::ConstantVelocity)
-        };
     let mut mpc = match &a.mpc_config {
         Some(p) => load_mpc_config(p)?,
         None => weave_control::MpcSettings::default(),
@@ -133,12 +125,16 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         None => weave_control::HlcConfig::default(),
     };
     let settings = weave_control::ControllerSettings { mpc, hlc };
-    let (mut controller, spec) = if bilevel {
-        // The lower level runs with the settings the policy was trained with.
-        weave_experiments::setup::bilevel(&a.controller, a.qp_solver, predictor, spec, a.policy.as_deref())?
-    } else {
-        (weave_experiments::setup::controller(&a.controller, &settings, predictor, &spec)?, spec)
+    // Under a trained upper level the lower level runs with the settings the policy was trained
+    // with (`--qp-solver` may replace its solver).
+    let source = weave_experiments::setup::ControllerSource {
+        settings: &settings,
+        predictor: &a.predictor,
+        predictor_model: a.predictor_model.as_deref(),
+        policy: a.policy.as_deref(),
+        solver: a.qp_solver,
     };
+    let (mut controller, spec) = weave_experiments::setup::build_controller(a.controller, &source, spec)?;
     let mut sim = Simulation::new(spec, a.seed)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut traj = if a.trajectories { Some(TrajectoryWriter::create(&a.out.join("trajectories.csv"))?) } else { None };

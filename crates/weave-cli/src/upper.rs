@@ -12,7 +12,7 @@ pub struct TrainUpperArgs {
     /// Controller to train: bilevel-g (MPC weights, global view), bilevel-l (MPC weights, local
     /// window) or hlc-g (HLC parameters, global view).
     #[arg(long)]
-    pub controller: String,
+    pub controller: weave_control::ControllerKind,
     /// Episodes (one PPO update after each).
     #[arg(long)]
     pub episodes: Option<usize>,
@@ -44,6 +44,10 @@ pub struct TrainUpperArgs {
     /// 2 update epochs (not a trained policy).
     #[arg(long)]
     pub quick: bool,
+    /// Environments run at once, one thread each (2: both cores of a two-core machine). The
+    /// policy does not depend on it.
+    #[arg(long, default_value_t = 2)]
+    pub envs: usize,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -73,8 +77,45 @@ fn training_chart(out: &Path, log: &[weave_rl::EpisodeLog]) -> Result<()> {
     Ok(())
 }
 
+/// validation.png: the mean paired gain of the policy over action 0 at each validation, with its
+/// 95 % interval (nothing before the first validation).
+fn validation_chart(out: &Path) -> Result<()> {
+    use weave_experiments::plot::{draw, Chart, Mark, Series};
+    let path = out.join("validation.csv");
+    if !path.exists() {
+        return Ok(());
+    }
+    let mut rows = Vec::new();
+    for r in csv::Reader::from_path(&path)?.deserialize() {
+        let r: weave_rl::ValidationRow = r?;
+        rows.push(r);
+    }
+    let pts = |f: fn(&weave_rl::ValidationRow) -> f64| {
+        rows.iter().filter(|r| f(r).is_finite()).map(|r| (r.episodes as f64, f(r))).collect()
+    };
+    let chart = Chart {
+        title: "Validation: correct-exit flow gain over action 0 (paired, 95 % interval)".into(),
+        x_label: "episodes trained".into(),
+        y_label: "gain [veh/(lane h)]".into(),
+        series: vec![
+            Series { label: "mean gain".into(), points: pts(|r| r.gain), mark: Mark::LinePoints, colour: 0 },
+            Series { label: "interval low".into(), points: pts(|r| r.low), mark: Mark::Dashed, colour: 1 },
+            Series { label: "interval high".into(), points: pts(|r| r.high), mark: Mark::Dashed, colour: 1 },
+            Series {
+                label: "action 0".into(),
+                points: rows.iter().map(|r| (r.episodes as f64, 0.0)).collect(),
+                mark: Mark::Dashed,
+                colour: 3,
+            },
+        ],
+        from_origin: false,
+    };
+    draw(&chart, &out.join("validation"))?;
+    Ok(())
+}
+
 pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
-    let Some(mut scope) = Scope::of_controller(&a.controller) else {
+    let Some(mut scope) = Scope::of_controller(a.controller) else {
         bail!("--controller must be bilevel-g, bilevel-l or hlc-g, not `{}`", a.controller);
     };
     if let (Scope::Local { window }, Some(w)) = (&mut scope, a.window) {
@@ -89,7 +130,7 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
         Some(p) => read_toml(p)?,
         None => EnvConfig::default(),
     };
-    if a.controller == "hlc-g" {
+    if a.controller == weave_control::ControllerKind::HlcG {
         env_cfg.lower = weave_env::LowerKind::Hlc;
     }
     let mut spec = weave_experiments::setup::scenario(&a.scenario)?;
@@ -110,19 +151,29 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
     // Check the predictor once here, so that a bad name fails before the first episode.
     let probe = weave_experiments::setup::predictor(&a.predictor, None)?;
     weave_experiments::setup::serves(&*probe, env_cfg.mpc.config.horizon, &spec).map_err(anyhow::Error::msg)?;
-    let name = a.predictor.clone();
-    let factory: weave_env::PredictorFactory =
-        Box::new(move || weave_experiments::setup::predictor(&name, None).expect("the predictor loaded once already"));
+    if a.envs == 0 {
+        bail!("--envs must be at least 1");
+    }
     let scenario_name = spec.name.clone();
-    let mut env = UpperEnv::new(spec, env_cfg, factory).context("environment settings")?;
+    let mut envs = (0..a.envs)
+        .map(|_| {
+            let name = a.predictor.clone();
+            let factory: weave_env::PredictorFactory = Box::new(move || {
+                weave_experiments::setup::predictor(&name, None).expect("the predictor loaded once already")
+            });
+            UpperEnv::new(spec.clone(), env_cfg.clone(), factory).context("environment settings")
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut env_refs: Vec<&mut (dyn weave_rl::Environment + Send)> =
+        envs.iter_mut().map(|e| e as &mut (dyn weave_rl::Environment + Send)).collect();
     let info = weave_rl::RunInfo {
-        controller: a.controller.clone(),
+        controller: a.controller.to_string(),
         scenario: scenario_name,
         predictor: a.predictor.clone(),
         command: std::env::args().collect::<Vec<_>>().join(" "),
         env: serde_json::to_value(env_cfg).expect("settings serialise"),
     };
-    let steps = env.episode_steps();
+    let steps = env_refs[0].episode_steps() as u64;
     let pb = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(steps) };
     pb.set_style(
         indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps {msg}")
@@ -132,7 +183,7 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
     let mut chart_err = None;
     let trained = weave_rl::train(
         &cfg,
-        &mut env,
+        &mut env_refs,
         &a.out,
         &info,
         |p| {
@@ -141,21 +192,29 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
             pb.set_message(format!("episode {}/{}: return {:.1}{last}", p.episode + 1, p.episodes, p.partial_return));
         },
         |log| {
-            if let Err(e) = training_chart(&out, log) {
+            if let Err(e) = training_chart(&out, log).and_then(|()| validation_chart(&out)) {
                 chart_err.get_or_insert(e);
             }
             if a.quiet {
-                let l = log.last().expect("one episode");
-                println!(
-                    "episode {}: penetration {:.1}, return {:.2} (speed {:.1}, flow {:.1}, misses {}), {:.0} s",
-                    l.episode + 1,
-                    l.penetration,
-                    l.episode_return,
-                    l.speed_term,
-                    l.flow_term,
-                    l.miss_term,
-                    l.wall_s
-                );
+                // The episodes of the update just made (they share its explained variance and KL).
+                let update = log.last().expect("one episode").update;
+                for l in log.iter().filter(|l| l.update == update) {
+                    println!(
+                        "episode {}: penetration {:.1}, return {:.2} (speed {:.1}, flow {:.1}, misses {}), {:.0} s; \
+                         update {}: explained variance {:.2}, KL {:.3}, clip fraction {:.3}",
+                        l.episode + 1,
+                        l.penetration,
+                        l.episode_return,
+                        l.speed_term,
+                        l.flow_term,
+                        l.miss_term,
+                        l.wall_s,
+                        l.update + 1,
+                        l.explained_variance,
+                        l.approx_kl,
+                        l.clip_fraction
+                    );
+                }
             }
         },
     )?;
@@ -165,6 +224,18 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
     }
     if trained.resumed {
         println!("resumed from the checkpoint in {}", a.out.display());
+    }
+    if let Some(v) = &trained.card.validation {
+        println!(
+            "shipped: the best of {} validations, after {} episodes: correct-exit flow {:+.1} veh/(lane h) over \
+             action 0 (95 % interval {:+.1} to {:+.1}, {} cases); validation.csv, validation.png",
+            trained.validation.len(),
+            v.episodes,
+            v.gain,
+            v.low,
+            v.high,
+            v.cases
+        );
     }
     println!(
         "{}: {} episodes, final return {:.2}, mean of the last five {:.2}, {:.0} s of training; policy in {}",

@@ -317,6 +317,38 @@ fn the_learned_predictor_refuses_a_road_it_was_not_trained_on() {
 }
 
 #[test]
+fn train_upper_validates_against_action_zero_and_ships_the_best_validated_policy() {
+    let dir = std::env::temp_dir().join(format!("weave-cli-validate-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("train.toml");
+    std::fs::write(&cfg, "[validation]\nevery = 2\nseeds = [211, 212]\npenetrations = [0.6]\n").unwrap();
+    let pol = dir.join("policy");
+    let o = weave()
+        .args(["train", "upper", "--controller", "bilevel-g", "--quick", "--predictor", "cv", "--quiet", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&pol)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("episode 1: penetration") && text.contains("episode 2: penetration"), "{text}");
+    assert!(text.contains("shipped: the best of 1 validations, after 2 episodes"), "{text}");
+    for f in ["validation.csv", "validation.png", "checkpoint/best_actor.bpk"] {
+        assert!(pol.join(f).exists(), "{f} missing");
+    }
+    let card: serde_json::Value = serde_json::from_slice(&std::fs::read(pol.join("card.json")).unwrap()).unwrap();
+    assert_eq!(card["validation"]["episodes"], 2);
+    assert_eq!(card["validation"]["cases"], 2);
+    assert_eq!(
+        std::fs::read(pol.join("policy.bpk")).unwrap(),
+        std::fs::read(pol.join("checkpoint/best_actor.bpk")).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn train_upper_quick_writes_a_policy_that_simulate_runs() {
     let dir = std::env::temp_dir().join(format!("weave-cli-upper-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

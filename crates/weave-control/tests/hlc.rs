@@ -292,6 +292,6 @@ fn hlc_settings_name_the_bad_field() {
     bad = HlcConfig::default();
     bad.safe_decel_urgent = 1.0;
     assert_eq!(bad.validate().unwrap_err().field, "safe_decel_urgent");
-    assert!(weave_control::build("hlc-g", Default::default()).err().unwrap().contains("not built yet"));
+    assert!(weave_control::build("hlc-g", Default::default()).err().unwrap().contains("needs a trained policy"));
     assert!(VehicleKind::Cav != VehicleKind::Hv);
 }

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use weave_control::ControllerSettings;
+use weave_control::{ControllerKind, ControllerSettings};
 use weave_sim::{Simulation, VehicleKind};
 
 use crate::error::Result;
@@ -33,8 +33,8 @@ pub const SEED: u64 = 120;
 /// What a digest depends on besides the build.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Subject {
-    /// Controller name of `weave simulate` (`hdm`, `hlc-l`, `mpc`, `bilevel-g`, ...).
-    pub controller: String,
+    /// The controller.
+    pub controller: ControllerKind,
     /// Its settings (for a bi-level controller the policy card's lower level runs instead).
     pub settings: ControllerSettings,
     /// HV predictor of an MPC lower level (`evolve` or `cv`).
@@ -73,14 +73,14 @@ pub fn digest(s: &Subject) -> Result<String> {
     spec.warmup_s = WARMUP_S;
     spec.duration_s = DURATION_S;
     spec.fleet.penetration = PENETRATION;
-    let uses_mpc = s.controller == "mpc" || s.controller.starts_with("bilevel");
-    let predictor: Box<dyn weave_control::TrajectoryPredictor> =
-        if uses_mpc { setup::predictor(&s.predictor, None)? } else { Box::new(weave_control::ConstantVelocity) };
-    let (mut controller, spec) = if setup::BILEVEL_CONTROLLERS.contains(&s.controller.as_str()) {
-        setup::bilevel(&s.controller, Some(s.settings.mpc.solver), predictor, spec, s.policy.as_deref())?
-    } else {
-        (setup::controller(&s.controller, &s.settings, predictor, &spec)?, spec)
+    let source = setup::ControllerSource {
+        settings: &s.settings,
+        predictor: &s.predictor,
+        predictor_model: None,
+        policy: s.policy.as_deref(),
+        solver: Some(s.settings.mpc.solver),
     };
+    let (mut controller, spec) = setup::build_controller(s.controller, &source, spec)?;
     let mut sim = Simulation::new(spec, SEED)?;
     let mut bytes = Vec::new();
     sim.run(controller.as_mut(), |sim| {

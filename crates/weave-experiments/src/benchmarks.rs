@@ -11,6 +11,8 @@
 
 use std::fmt;
 
+use weave_control::ControllerKind;
+
 /// One benchmark of the comparison.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Benchmark {
@@ -39,19 +41,28 @@ impl Benchmark {
         }
     }
 
-    /// The controller name of `weave simulate --controller` (the bi-level benchmarks are
-    /// `bilevel-l` and `bilevel-g` there).
-    pub fn controller(self) -> &'static str {
+    /// The controller of the benchmark.
+    pub fn kind(self) -> ControllerKind {
         match self {
-            Benchmark::BiLevelL => "bilevel-l",
-            Benchmark::BiLevelG => "bilevel-g",
-            other => other.name(),
+            Benchmark::Hdm => ControllerKind::Hdm,
+            Benchmark::HlcL => ControllerKind::HlcL,
+            Benchmark::HlcG => ControllerKind::HlcG,
+            Benchmark::Mpc => ControllerKind::Mpc,
+            Benchmark::BiLevelL => ControllerKind::BiLevelL,
+            Benchmark::BiLevelG => ControllerKind::BiLevelG,
         }
+    }
+
+    /// The controller name of `weave simulate --controller` (the bi-level benchmarks are
+    /// `bilevel-l` and `bilevel-g` there; `bi-level-*` name only the benchmarks of experiment
+    /// files and run folders).
+    pub fn controller(self) -> &'static str {
+        self.kind().name()
     }
 
     /// Whether the benchmark runs the MPC as its lower level (and so needs the HV predictor).
     pub fn uses_mpc(self) -> bool {
-        matches!(self, Benchmark::Mpc | Benchmark::BiLevelL | Benchmark::BiLevelG)
+        self.kind().uses_mpc()
     }
 
     /// The label of the paper's table.

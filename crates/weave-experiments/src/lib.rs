@@ -38,7 +38,8 @@ pub mod runner;
 pub mod sensitivity;
 pub mod setup;
 pub mod spec;
-pub mod stats;
+/// The paired statistics live in the simulator crate (the trainer's validation uses them too).
+pub use weave_sim::stats;
 pub mod timespace;
 
 pub use benchmarks::Benchmark;

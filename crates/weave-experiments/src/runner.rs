@@ -19,6 +19,7 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::Value;
+use weave_control::ControllerKind;
 use weave_sim::Simulation;
 
 use crate::behaviour::{DigestCache, Subject};
@@ -111,10 +112,10 @@ impl Runner {
                 other => other.to_string(),
             };
             lines.push(format!("predictor = {predictor}"));
-        } else if name.starts_with("hlc") {
+        } else if matches!(r.benchmark.kind(), ControllerKind::HlcL | ControllerKind::HlcG) {
             lines.push(format!("hlc = {}", toml_sha(&r.settings.hlc, r)?));
         }
-        let bilevel = setup::BILEVEL_CONTROLLERS.contains(&name);
+        let bilevel = r.benchmark.kind().has_upper();
         let policy = if bilevel { self.policy_dir(r)? } else { None };
         if bilevel {
             let dir = policy.clone().unwrap_or_else(|| setup::shipped_policy_dir(name));
@@ -122,15 +123,15 @@ impl Runner {
             let card = std::fs::read(&path).map_err(|e| ExperimentError::io(&path, e))?;
             lines.push(format!("policy = {}", sha(&card)));
         }
-        let subject = |controller: &str| Subject {
-            controller: controller.into(),
+        let subject = |controller: ControllerKind| Subject {
+            controller,
             settings: r.settings,
             predictor: self.predictor.clone(),
             policy: policy.clone(),
         };
-        lines.push(format!("behaviour.sim = {}", self.digests.digest(&subject("hdm"))?));
-        if name != "hdm" {
-            lines.push(format!("behaviour.{name} = {}", self.digests.digest(&subject(name))?));
+        lines.push(format!("behaviour.sim = {}", self.digests.digest(&subject(ControllerKind::Hdm))?));
+        if r.benchmark.kind() != ControllerKind::Hdm {
+            lines.push(format!("behaviour.{name} = {}", self.digests.digest(&subject(r.benchmark.kind()))?));
         }
         Ok(lines.join("\n") + "\n")
     }
@@ -257,20 +258,18 @@ impl Runner {
     fn make(&self, r: &RunSpec) -> Result<()> {
         let fail = |why: String| ExperimentError::Run { run: r.key(), why };
         let spec = setup::apply(setup::scenario(&r.scenario)?, &r.overrides)?;
-        let predictor: Box<dyn weave_control::TrajectoryPredictor> = if r.benchmark.uses_mpc() {
-            setup::predictor(&self.predictor, None)?
-        } else {
-            Box::new(weave_control::ConstantVelocity)
-        };
-        let name = r.benchmark.controller();
         let fingerprint = self.fingerprint(r)?;
-        let (mut controller, spec) = if setup::BILEVEL_CONTROLLERS.contains(&name) {
-            // The policy trained for the run's setting, with the lower level it was trained on.
-            let policy = self.policy_dir(r)?;
-            setup::bilevel(name, Some(r.settings.mpc.solver), predictor, spec, policy.as_deref())?
-        } else {
-            (setup::controller(name, &r.settings, predictor, &spec)?, spec)
+        // A trained upper level: the policy trained for the run's setting, with the lower level
+        // it was trained on.
+        let policy = if r.benchmark.kind().has_upper() { self.policy_dir(r)? } else { None };
+        let source = setup::ControllerSource {
+            settings: &r.settings,
+            predictor: &self.predictor,
+            predictor_model: None,
+            policy: policy.as_deref(),
+            solver: Some(r.settings.mpc.solver),
         };
+        let (mut controller, spec) = setup::build_controller(r.benchmark.kind(), &source, spec)?;
         let dir = self.run_dir(r);
         let tmp = partial_dir(&dir);
         let _ = std::fs::remove_dir_all(&tmp);

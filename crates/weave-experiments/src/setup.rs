@@ -1,9 +1,10 @@
 //! The setup the CLI, the experiments and the Python package share: scenarios by name or path
-//! with overrides, the HV predictor by name, and controllers by benchmark name.
+//! with overrides, the HV predictor by name, and [`build_controller`], the one factory of
+//! controllers (by [`ControllerKind`]).
 
 use std::path::Path;
 
-use weave_control::{ControllerSettings, TrajectoryPredictor};
+use weave_control::{ControllerKind, ControllerSettings, TrajectoryPredictor};
 use weave_sim::ScenarioSpec;
 
 use crate::error::{ExperimentError, Result};
@@ -94,25 +95,59 @@ pub fn serves(
         .map_err(|why| format!("{why}: use the constant-velocity predictor (`--predictor cv`) for this scenario"))
 }
 
-/// The controller of benchmark `name` for a run of `spec`, with `settings`; the MPC gets
-/// `predictor`, which must serve the scenario's step and the MPC horizon.
+/// The controller `kind` (one without an upper level) for a run of `spec`, with `settings`; the
+/// MPC gets `predictor`, which must serve the scenario's step and the MPC horizon.
 pub fn controller(
-    name: &str,
+    kind: ControllerKind,
     settings: &ControllerSettings,
     predictor: Box<dyn TrajectoryPredictor>,
     spec: &ScenarioSpec,
 ) -> Result<Box<dyn weave_control::Controller>> {
-    let err = |why: String| ExperimentError::Controller { name: name.into(), why };
-    if name == "mpc" {
+    let err = |why: String| ExperimentError::Controller { name: kind.name().into(), why };
+    if kind == ControllerKind::Mpc {
         // A learned predictor knows one step, horizon and road; refuse a scenario it cannot
         // serve rather than predict at constant velocity (or nonsense) without saying so.
         serves(&*predictor, settings.mpc.config.horizon, spec).map_err(err)?;
     }
-    weave_control::build_from(name, settings, predictor).map_err(err)
+    weave_control::build_from(kind, settings, predictor).map_err(err)
 }
 
-/// Names of the controllers with a trained upper level: the bi-level ones and HLC-G.
-pub const BILEVEL_CONTROLLERS: &[&str] = &["bilevel-g", "bilevel-l", "hlc-g"];
+/// What a controller is built from besides its kind and the scenario.
+#[derive(Clone, Copy, Debug)]
+pub struct ControllerSource<'a> {
+    /// Settings of the controllers without an upper level (a trained one runs over the lower
+    /// level's settings of its policy card).
+    pub settings: &'a ControllerSettings,
+    /// The MPC's HV predictor: `evolve` or `cv` ([`predictor`]), and the model folder of
+    /// `evolve` (default the shipped one).
+    pub predictor: &'a str,
+    pub predictor_model: Option<&'a Path>,
+    /// The policy folder of a controller with an upper level (default the shipped one).
+    pub policy: Option<&'a Path>,
+    /// The QP solver of the MPC under a trained upper level (default the card's).
+    pub solver: Option<weave_mpc::SolverKind>,
+}
+
+/// The one place that builds a controller for a run (the CLI, the Python package and the runner
+/// call it): the HV predictor when the lower level is the MPC (constant velocity otherwise, where
+/// nothing reads it), then the controller, with its trained policy when it has an upper level.
+/// Returns the controller and `spec` (with the policy's cell count for a trained one).
+pub fn build_controller(
+    kind: ControllerKind,
+    source: &ControllerSource<'_>,
+    spec: ScenarioSpec,
+) -> Result<(Box<dyn weave_control::Controller>, ScenarioSpec)> {
+    let predictor: Box<dyn TrajectoryPredictor> = if kind.uses_mpc() {
+        predictor(source.predictor, source.predictor_model)?
+    } else {
+        Box::new(weave_control::ConstantVelocity)
+    };
+    if kind.has_upper() {
+        bilevel(kind, source.solver, predictor, spec, source.policy)
+    } else {
+        Ok((controller(kind, source.settings, predictor, &spec)?, spec))
+    }
+}
 
 /// The folder of the shipped policy of bi-level controller `name` (`models/<name>`).
 pub fn shipped_policy_dir(name: &str) -> std::path::PathBuf {
@@ -169,15 +204,16 @@ fn find_policy(shipped: &Path, name: &str, cells: u16, period_s: f64) -> Option<
 /// predicts HVs with `predictor`). Returns the controller and `spec` with
 /// the policy's cell count.
 pub fn bilevel(
-    name: &str,
+    kind: ControllerKind,
     solver: Option<weave_mpc::SolverKind>,
     predictor: Box<dyn TrajectoryPredictor>,
     mut spec: ScenarioSpec,
     policy_dir: Option<&Path>,
 ) -> Result<(Box<dyn weave_control::Controller>, ScenarioSpec)> {
+    let name = kind.name();
     let err = |why: String| ExperimentError::Controller { name: name.into(), why };
-    if !BILEVEL_CONTROLLERS.contains(&name) {
-        return Err(err(format!("not a bi-level controller; known: {}", BILEVEL_CONTROLLERS.join(", "))));
+    if !kind.has_upper() {
+        return Err(err("has no upper level (no policy to load)".into()));
     }
     let dir = policy_dir.map(Path::to_path_buf).unwrap_or_else(|| shipped_policy_dir(name));
     if !dir.join(weave_rl::store::CARD).exists() {

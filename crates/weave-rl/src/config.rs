@@ -24,13 +24,14 @@ impl Scope {
         }
     }
 
-    /// The scope of a controller name (Bi-Level-L with the default window; HLC-G sees the whole
-    /// corridor).
-    pub fn of_controller(name: &str) -> Option<Self> {
-        match name {
-            "bilevel-g" | "hlc-g" => Some(Scope::Global),
-            "bilevel-l" => Some(Scope::Local { window: DEFAULT_WINDOW }),
-            _ => None,
+    /// The scope of a controller with an upper level (Bi-Level-L with the default window; HLC-G
+    /// sees the whole corridor); None for one without.
+    pub fn of_controller(kind: weave_control::ControllerKind) -> Option<Self> {
+        use weave_control::ControllerKind as K;
+        match kind {
+            K::BiLevelG | K::HlcG => Some(Scope::Global),
+            K::BiLevelL => Some(Scope::Local { window: DEFAULT_WINDOW }),
+            K::Hdm | K::HlcL | K::Mpc => None,
         }
     }
 }
@@ -128,6 +129,12 @@ pub struct NetConfig {
     pub actor_head: ActorHead,
     /// Hidden widths of the tiled head (64, 64).
     pub tiled_hidden: [usize; 2],
+    /// Normalise every hidden layer's pre-activations over the layer (LayerNorm) before its tanh
+    /// (true). The first hidden layer reads 4,800 conv features: Adam moves each of its weights
+    /// by about the learning rate per step, so the pre-activations grow by hundreds of steps'
+    /// worth at once and the tanh saturates (the critic's output then no longer depends on its
+    /// input); the norm keeps them at unit scale. False: plain tanh layers (the paper's).
+    pub layer_norm: bool,
 }
 
 impl Default for NetConfig {
@@ -141,6 +148,7 @@ impl Default for NetConfig {
             orthogonal_init: true,
             actor_head: ActorHead::Tiled,
             tiled_hidden: [64, 64],
+            layer_norm: true,
         }
     }
 }
@@ -153,6 +161,7 @@ impl NetConfig {
             conv_activation: Activation::Relu,
             orthogonal_init: false,
             actor_head: ActorHead::Dense,
+            layer_norm: false,
             ..Self::default()
         }
     }
@@ -204,6 +213,13 @@ pub struct PpoConfig {
     /// 0: constant). A fixed horizon rather than the run's episode count, so that training on
     /// after a finished run repeats the uninterrupted schedule.
     pub lr_anneal_episodes: usize,
+    /// Upper-level steps over which one draw of the exploration noise is held (1: a new draw
+    /// every step). A perturbation held for several steps changes the reward of all of them, so
+    /// the advantage, which sums the next steps' rewards, carries it above the reward's noise.
+    pub noise_hold_steps: usize,
+    /// The critic learns the returns normalised by their running mean and spread (true;
+    /// crate::value_norm); false: the returns as they are.
+    pub value_norm: bool,
 }
 
 impl Default for PpoConfig {
@@ -226,6 +242,8 @@ impl Default for PpoConfig {
             ratio: RatioKind::PerCell,
             target_kl: 0.1,
             lr_anneal_episodes: 200,
+            noise_hold_steps: 10,
+            value_norm: true,
         }
     }
 }
@@ -243,6 +261,8 @@ impl PpoConfig {
             ratio: RatioKind::Joint,
             target_kl: 0.0,
             lr_anneal_episodes: 0,
+            noise_hold_steps: 1,
+            value_norm: false,
             critic_lr: 3e-4,
             ..Self::default()
         }
@@ -258,13 +278,36 @@ impl PpoConfig {
     }
 }
 
+/// Validation during training (crate::validation): the policy's mean action against action 0
+/// on held-out cases.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ValidationConfig {
+    /// Episodes between two validations (20; 0: no validation, the last policy ships).
+    pub every: usize,
+    /// Simulation seeds of the cases (211-215, the PPO validation seeds of the project's seed
+    /// plan: never a test, tuning or training seed).
+    pub seeds: Vec<u64>,
+    /// CAV shares of the cases (0.4, 0.6, 0.8), each with every seed.
+    pub penetrations: Vec<f64>,
+}
+
+impl Default for ValidationConfig {
+    fn default() -> Self {
+        Self { every: 20, seeds: (211..=215).collect(), penetrations: vec![0.4, 0.6, 0.8] }
+    }
+}
+
 /// Settings of `weave train upper`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {
     pub scope: Scope,
-    /// Episodes, one PPO update after each (50, the paper's).
+    /// Episodes in all (50, the paper's).
     pub episodes: usize,
+    /// Episodes collected with one policy before each update (2), run at once on as many
+    /// environments as the caller gives (one thread each: two on two cores).
+    pub rollouts: usize,
     /// Seed of the initialisation, the episodes' simulation seeds and penetration rates, the
     /// action noise and the minibatch order (1).
     pub seed: u64,
@@ -272,6 +315,7 @@ pub struct TrainConfig {
     pub penetrations: Vec<f64>,
     pub ppo: PpoConfig,
     pub nets: NetConfig,
+    pub validation: ValidationConfig,
 }
 
 impl Default for TrainConfig {
@@ -279,10 +323,12 @@ impl Default for TrainConfig {
         Self {
             scope: Scope::Global,
             episodes: 50,
+            rollouts: 2,
             seed: 1,
             penetrations: vec![0.2, 0.4, 0.6, 0.8, 1.0],
             ppo: PpoConfig::default(),
             nets: NetConfig::default(),
+            validation: ValidationConfig::default(),
         }
     }
 }
@@ -301,11 +347,18 @@ impl TrainConfig {
         if self.episodes == 0 {
             return bad("episodes", "must be at least 1".into());
         }
-        if self.penetrations.is_empty() || self.penetrations.iter().any(|p| !(0.0..=1.0).contains(p)) {
-            return bad(
-                "penetrations",
-                format!("{:?} must be a non-empty list of shares in [0, 1]", self.penetrations),
-            );
+        if self.rollouts == 0 {
+            return bad("rollouts", "must be at least 1".into());
+        }
+        for (f, list) in
+            [("penetrations", &self.penetrations), ("validation.penetrations", &self.validation.penetrations)]
+        {
+            if list.is_empty() || list.iter().any(|p| !(0.0..=1.0).contains(p)) {
+                return bad(f, format!("{list:?} must be a non-empty list of shares in [0, 1]"));
+            }
+        }
+        if self.validation.seeds.is_empty() {
+            return bad("validation.seeds", "must name at least one seed".into());
         }
         if let Scope::Local { window } = self.scope {
             if window > 50 {
@@ -337,6 +390,9 @@ impl TrainConfig {
         }
         if p.update_epochs == 0 {
             return bad("ppo.update_epochs", "must be at least 1".into());
+        }
+        if p.noise_hold_steps == 0 {
+            return bad("ppo.noise_hold_steps", "must be at least 1".into());
         }
         if p.minibatch == 0 {
             return bad("ppo.minibatch", "must be at least 1".into());

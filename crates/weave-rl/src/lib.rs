@@ -11,7 +11,10 @@
 //! | [`gae`] | generalised advantage estimation |
 //! | [`init`] | orthogonal initial weights from a seeded generator |
 //! | [`ppo`] | action sampling, the rollout, the clipped-surrogate update with an absolute-error critic |
-//! | [`train`] | the training loop with a checkpoint per episode and exact resume |
+//! | [`rollout`] | episodes of the current policy, on several environments at once |
+//! | [`train`] | the training loop with a checkpoint per update and exact resume |
+//! | [`value_norm`] | running statistics of the critic's targets, the critic learns them normalised |
+//! | [`validation`] | the mean action against action 0 on held-out cases, every few episodes; the best ships |
 //! | [`store`] | saving, loading and the card of a policy; [`PpoPolicy`], the trained actor as a [`weave_control::WeightPolicy`] |
 
 pub mod agent;
@@ -21,13 +24,17 @@ pub mod gae;
 pub mod init;
 pub mod nets;
 pub mod ppo;
+pub mod rollout;
 pub mod store;
 pub mod train;
+pub mod validation;
+pub mod value_norm;
 
 pub use agent::{Agent, ObsLayout};
-pub use config::{episode_seed, NetConfig, PpoConfig, Scope, TrainConfig, DEFAULT_WINDOW};
+pub use config::{episode_seed, NetConfig, PpoConfig, Scope, TrainConfig, ValidationConfig, DEFAULT_WINDOW};
 pub use error::RlError;
 pub use store::{PolicyCard, PpoPolicy};
 pub use train::{
     explained_variance, train, Environment, EpisodeLog, Progress, RunInfo, RunningStat, Trained, Transition,
 };
+pub use validation::ValidationRow;

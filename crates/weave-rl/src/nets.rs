@@ -4,7 +4,8 @@
 //! upper-level steps) through two 3 x 3 convolutions (padding 1, leaky ReLU by default, the
 //! paper's ReLU as a setting), flatten it, append E extra inputs (the penetration rate; for
 //! Bi-Level-L the own cell's lane and position; for the critic the fraction of the episode still
-//! to go) and pass it through three fully connected tanh layers:
+//! to go) and pass it through three fully connected tanh layers, each pre-activation normalised
+//! over the layer (LayerNorm, `nets.layer_norm`):
 //!
 //! | net | hidden widths | output |
 //! |---|---|---|
@@ -19,7 +20,7 @@
 
 use burn::module::Param;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
-use burn::nn::{Initializer, Linear, LinearConfig, PaddingConfig2d};
+use burn::nn::{Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::{leaky_relu, relu, tanh};
 use rand_chacha::ChaCha8Rng;
@@ -128,6 +129,26 @@ fn mlp(widths: &[usize], cfg: &NetConfig, rng: &mut ChaCha8Rng, device: &Device)
     widths.windows(2).map(|w| linear(w[0], w[1], cfg, TANH_GAIN, false, rng, device)).collect()
 }
 
+/// The layer norms of the hidden layers of `widths` (none without `nets.layer_norm`).
+fn norms(widths: &[usize], cfg: &NetConfig, device: &Device) -> Vec<LayerNorm> {
+    if !cfg.layer_norm {
+        return Vec::new();
+    }
+    widths[1..].iter().map(|&w| LayerNormConfig::new(w).init(device)).collect()
+}
+
+/// tanh(LN(l(x))) through the layers (without the norm when there is none).
+fn hidden_forward(layers: &[Linear], norms: &[LayerNorm], mut x: Tensor<2>) -> Tensor<2> {
+    for (k, l) in layers.iter().enumerate() {
+        let y = l.forward(x);
+        x = tanh(match norms.get(k) {
+            Some(n) => n.forward(y),
+            None => y,
+        });
+    }
+    x
+}
+
 /// Where the cells of a tiled head are: lanes x cells per lane rows of the grid, lane-major.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Tiling {
@@ -160,10 +181,12 @@ impl Tiling {
 pub struct Actor {
     pub(crate) trunk: ConvTrunk,
     hidden: Vec<Linear>,
+    hidden_norms: Vec<LayerNorm>,
     /// The means: from the last hidden layer (dense) or from the tiled head's last layer.
     mean: Linear,
     /// The tiled head's hidden layers (empty for a dense head).
     cell_layers: Vec<Linear>,
+    cell_norms: Vec<LayerNorm>,
     pub(crate) log_std: Param<Tensor<1>>,
     #[module(skip)]
     tiling: Option<Tiling>,
@@ -178,8 +201,10 @@ impl Actor {
         Self {
             trunk: ConvTrunk::new(cfg, rng, device),
             hidden: mlp(&widths, cfg, rng, device),
+            hidden_norms: norms(&widths, cfg, device),
             mean: linear(cfg.actor_hidden[2], outputs, cfg, 0.01, true, rng, device),
             cell_layers: Vec::new(),
+            cell_norms: Vec::new(),
             log_std: Param::from_tensor(Tensor::full([outputs], cfg.init_log_std, device)),
             tiling: None,
         }
@@ -199,7 +224,9 @@ impl Actor {
         Self {
             trunk: ConvTrunk::new(cfg, rng, device),
             hidden: mlp(&widths, cfg, rng, device),
+            hidden_norms: norms(&widths, cfg, device),
             cell_layers: mlp(&cell_widths, cfg, rng, device),
+            cell_norms: norms(&cell_widths, cfg, device),
             mean: linear(cfg.tiled_hidden[1], tiling.per_cell, cfg, 0.01, true, rng, device),
             log_std: Param::from_tensor(Tensor::full([tiling.per_cell], cfg.init_log_std, device)),
             tiling: Some(tiling),
@@ -215,20 +242,15 @@ impl Actor {
     pub fn forward(&self, grid: Tensor<4>, extras: Tensor<2>) -> Tensor<2> {
         let y = self.trunk.features(grid);
         let [b, c, h, w] = y.dims();
-        let mut x = ConvTrunk::flatten(y.clone(), extras);
-        for l in &self.hidden {
-            x = tanh(l.forward(x));
-        }
+        let x = hidden_forward(&self.hidden, &self.hidden_norms, ConvTrunk::flatten(y.clone(), extras));
         let Some(tiling) = self.tiling else { return self.mean.forward(x) };
         // Per cell: its own features [B H, C W], the context repeated, its position.
         let [_, k] = x.dims();
         let own = y.swap_dims(1, 2).reshape([b * h, c * w]);
         let context = x.unsqueeze_dim::<3>(1).repeat_dim(1, h).reshape([b * h, k]);
         let device = own.device();
-        let mut z = Tensor::cat(vec![own, context, tiling.positions(b, &device)], 1);
-        for l in &self.cell_layers {
-            z = tanh(l.forward(z));
-        }
+        let z = Tensor::cat(vec![own, context, tiling.positions(b, &device)], 1);
+        let z = hidden_forward(&self.cell_layers, &self.cell_norms, z);
         self.mean.forward(z).reshape([b, h * tiling.per_cell])
     }
 
@@ -243,6 +265,7 @@ impl Actor {
 pub struct Critic {
     trunk: ConvTrunk,
     hidden: Vec<Linear>,
+    norms: Vec<LayerNorm>,
     value: Linear,
 }
 
@@ -254,16 +277,14 @@ impl Critic {
         Self {
             trunk: ConvTrunk::new(cfg, rng, device),
             hidden: mlp(&widths, cfg, rng, device),
+            norms: norms(&widths, cfg, device),
             value: linear(cfg.critic_hidden[2], 1, cfg, 1.0, true, rng, device),
         }
     }
 
     /// The values [B].
     pub fn forward(&self, grid: Tensor<4>, extras: Tensor<2>) -> Tensor<1> {
-        let mut x = self.trunk.forward(grid, extras);
-        for l in &self.hidden {
-            x = tanh(l.forward(x));
-        }
+        let x = hidden_forward(&self.hidden, &self.norms, self.trunk.forward(grid, extras));
         let [b, _] = x.dims();
         self.value.forward(x).reshape([b])
     }

@@ -1,19 +1,20 @@
-//! PPO: Gaussian action sampling, the rollout of an episode, and the update.
+//! PPO: Gaussian action sampling, the rollout's transitions, and the update.
 //!
 //! Update, over `update_epochs` passes of shuffled minibatches of the rollout (advantages
 //! normalised per minibatch), with per-dimension log densities l_j = log N(a_j; mu_j, sigma_j):
 //!
 //!   log rho_g = sum_{j in g} (l_j - l_j^old)     for each group g of action components
 //!   L_actor   = -mean_{samples, g} min(rho_g A, clip(rho_g, 1 - kappa, 1 + kappa) A) - c_H H
-//!   L_critic  = mean loss(V(s, tau) - R)
+//!   L_critic  = mean loss(v(s, tau) - (R - shift) / scale)
 //!
 //! The groups are the cells (`ratio = "per_cell"`, the default: one ratio per cell over its own
 //! components, the factorised ratio of multi-agent PPO with a shared reward) or the whole action
 //! (`ratio = "joint"`, the paper's: one ratio over all 300 components). H is the entropy per action
 //! component, mean_j (log sigma_j + (1 + ln 2 pi) / 2). The critic's loss is Huber (default),
 //! squared or absolute (the paper's); tau is the fraction of the episode still to go (the critic's
-//! time input). Each net has its own Adam optimiser; the gradient of each step is clipped to a
-//! global norm (all parameters of the net together) of `max_grad_norm`. The actor's epochs stop
+//! time input); v is the critic's output, the value V = shift + scale v
+//! ([`crate::value_norm`]). Each net has its own Adam optimiser; the gradient of each step is
+//! clipped to a global norm (all parameters of the net together) of `max_grad_norm`. The actor's epochs stop
 //! early once an epoch's mean KL estimate of the whole action, the mean over samples of the sum
 //! over the groups of (rho_g - 1) - log rho_g (the non-negative estimator), exceeds `target_kl`;
 //! the critic trains through every epoch.
@@ -46,16 +47,39 @@ pub struct Rollout {
     pub terms: Vec<[f64; 3]>,
 }
 
-/// A sample of N(mean, exp(log_std)^2) and its per-dimension log densities.
-pub fn sample(mean: &[f32], log_std: &[f32], rng: &mut impl Rng) -> (Vec<f32>, Vec<f32>) {
+impl Rollout {
+    /// Append the transitions of `other` (a batch of several episodes).
+    pub fn append(&mut self, other: &Rollout) {
+        self.obs.extend_from_slice(&other.obs);
+        self.to_go.extend_from_slice(&other.to_go);
+        self.actions.extend_from_slice(&other.actions);
+        self.log_probs.extend_from_slice(&other.log_probs);
+        self.rewards.extend_from_slice(&other.rewards);
+        self.dones.extend_from_slice(&other.dones);
+        self.terms.extend_from_slice(&other.terms);
+    }
+}
+
+/// Standard normal draws, one per action component (the exploration noise z).
+pub fn draw_noise(len: usize, rng: &mut impl Rng) -> Vec<f64> {
+    (0..len).map(|_| rng.sample(StandardNormal)).collect()
+}
+
+/// The action mean + exp(log_std) z and its per-dimension log densities under
+/// N(mean, exp(log_std)^2).
+pub fn perturb(mean: &[f32], log_std: &[f32], z: &[f64]) -> (Vec<f32>, Vec<f32>) {
     let mut a = Vec::with_capacity(mean.len());
     let mut logp = Vec::with_capacity(mean.len());
-    for (&m, &ls) in mean.iter().zip(log_std) {
-        let z: f64 = rng.sample(StandardNormal);
+    for ((&m, &ls), &z) in mean.iter().zip(log_std).zip(z) {
         a.push((f64::from(m) + f64::from(ls).exp() * z) as f32);
         logp.push((-0.5 * z * z - f64::from(ls) - 0.5 * LN_2PI) as f32);
     }
     (a, logp)
+}
+
+/// A sample of N(mean, exp(log_std)^2) and its per-dimension log densities.
+pub fn sample(mean: &[f32], log_std: &[f32], rng: &mut impl Rng) -> (Vec<f32>, Vec<f32>) {
+    perturb(mean, log_std, &draw_noise(mean.len(), rng))
 }
 
 /// Log density of `action` under N(mean, exp(log_std)^2), summed over the dimensions.
@@ -97,14 +121,17 @@ fn t2(v: Vec<f32>, s: [usize; 2], device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(v, s.to_vec()), device)
 }
 
-/// Critic values of every observation of `obs` (in chunks of 256), without gradients.
-pub fn values(agent: &Agent, obs: &[Vec<f32>], to_go: &[f32], device: &Device) -> Vec<f64> {
+/// Critic values of every observation of `obs` (in chunks of 256), without gradients, mapped
+/// by `norm` from the critic's output to values.
+pub fn values(agent: &Agent, obs: &[Vec<f32>], to_go: &[f32], norm: ValueScale, device: &Device) -> Vec<f64> {
     let critic = agent.critic.clone();
     obs.chunks(256)
         .zip(to_go.chunks(256))
         .flat_map(|(c, t)| {
             let refs: Vec<&[f32]> = c.iter().map(|o| o.as_slice()).collect();
-            to_vec(agent.values(&critic, &refs, t, device)).into_iter().map(f64::from)
+            to_vec(agent.values(&critic, &refs, t, device))
+                .into_iter()
+                .map(move |v| norm.shift + norm.scale * f64::from(v))
         })
         .collect()
 }
@@ -168,6 +195,20 @@ pub struct Batch<'a> {
     pub rollout: &'a Rollout,
     pub advantages: &'a [f64],
     pub returns: &'a [f64],
+    /// The critic's scale: it learns (R - shift) / scale ([`crate::value_norm`]).
+    pub value_norm: ValueScale,
+}
+
+/// The affine map between the critic's output and a value: V = shift + scale x output.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ValueScale {
+    pub shift: f64,
+    pub scale: f64,
+}
+
+impl ValueScale {
+    /// The identity (the critic's output is the value).
+    pub const IDENTITY: ValueScale = ValueScale { shift: 0.0, scale: 1.0 };
 }
 
 /// The PPO update of `agent` (on the autodiff `device`) from `batch`, with learning rates scaled
@@ -210,7 +251,8 @@ pub fn update(
             let mean_a = a_mb.iter().sum::<f64>() / m as f64;
             let std_a = (a_mb.iter().map(|a| (a - mean_a).powi(2)).sum::<f64>() / m as f64).sqrt();
             let a_norm: Vec<f32> = a_mb.iter().map(|a| ((a - mean_a) / (std_a + 1e-8)) as f32).collect();
-            let r_mb: Vec<f32> = mb.iter().map(|&i| batch.returns[i] as f32).collect();
+            let vn = batch.value_norm;
+            let r_mb: Vec<f32> = mb.iter().map(|&i| ((batch.returns[i] - vn.shift) / vn.scale) as f32).collect();
 
             // Critic.
             let v = agent.values(&agent.critic, &obs, &to_go, device);

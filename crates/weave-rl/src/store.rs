@@ -21,8 +21,9 @@ pub const POLICY: &str = "policy.bpk";
 pub const CARD: &str = "card.json";
 
 /// The card format this build writes: 2 since the nets name their conv activation (cards without
-/// a version are 1 and hold ReLU conv layers).
-pub const CARD_VERSION: u32 = 2;
+/// a version are 1 and hold ReLU conv layers), 3 since they name their layer norms (cards of
+/// version 2 and before have none).
+pub const CARD_VERSION: u32 = 3;
 
 fn card_v1() -> u32 {
     1
@@ -57,6 +58,10 @@ pub struct PolicyCard {
     pub wall_s: f64,
     /// sha256 of `policy.bpk`, hex.
     pub sha256: String,
+    /// The validation of the shipped actor (the best of the training's validations; its
+    /// `episodes` says when it was taken), None when none ran and the last actor ships.
+    #[serde(default)]
+    pub validation: Option<crate::validation::ValidationRow>,
 }
 
 pub fn sha256_hex(bytes: &[u8]) -> String {
@@ -112,11 +117,15 @@ impl PpoPolicy {
         let cp = dir.join(CARD);
         let mut card: PolicyCard = serde_json::from_slice(&read(&cp)?)
             .map_err(|e| RlError::Format { path: cp.clone(), why: e.to_string() })?;
-        if card.version < CARD_VERSION {
+        if card.version < 2 {
             // Written before the nets had settings for their activation and initialisation: the
             // ReLU conv layers of those trainings (the initialisation does not matter here).
             card.nets.conv_activation = crate::config::Activation::Relu;
             card.nets.actor_head = crate::config::ActorHead::Dense;
+        }
+        if card.version < 3 {
+            // Written before the hidden layers could be normalised: they were not.
+            card.nets.layer_norm = false;
         }
         let wp: PathBuf = dir.join(POLICY);
         let bytes = read(&wp)?;

@@ -1,22 +1,28 @@
-//! `weave train upper`: PPO on an [`Environment`], one update per episode, a checkpoint after
-//! every episode.
+//! `weave train upper`: PPO on [`Environment`]s, one update per `rollouts` episodes, a
+//! checkpoint after every update.
 //!
-//! Per episode: a rollout with the current policy; the rewards divided by the running standard
-//! deviation of the discounted return (`normalise_rewards`); the critic's values with the fraction
-//! of the episode still to go; GAE with V(s_T) bootstrapped at the time limit (`time_limit =
-//! "bootstrap"`); one PPO update ([`crate::ppo`]) at learning rates annealed over
-//! `lr_anneal_episodes`. `train_log.csv` logs per update the return and its terms, the losses,
-//! the critic's explained variance on the rollout, the KL estimate, the clip fraction, the
-//! entropy, the learning rate, the epochs the KL stop left, the gradient norms, the share of
-//! active conv units, and the time split of the episode (environment, of it the HV predictor,
-//! policy forward passes, update).
+//! Per update: `rollouts` episodes of the current policy, run at once on the environments given
+//! ([`crate::rollout`]), the exploration noise held over `noise_hold_steps` steps; the rewards
+//! divided by the running standard deviation of the discounted return, this update's episodes
+//! included (`normalise_rewards`); the critic's values with the fraction of the episode still to
+//! go, mapped from its normalised output ([`crate::value_norm`]); GAE per episode with V(s_T)
+//! bootstrapped at the time limit (`time_limit = "bootstrap"`); one PPO update ([`crate::ppo`])
+//! on the episodes together at learning rates annealed over `lr_anneal_episodes`; every
+//! `validation.every` episodes a validation ([`crate::validation`]). `train_log.csv` logs per
+//! episode the return and its terms and the time split of the episode (environment, of it the
+//! HV predictor, policy forward passes, its share of the update), and per update (on each of its
+//! episodes) the losses, the critic's explained variance on the episode, the KL estimate, the
+//! clip fraction, the entropy, the learning rate, the epochs the KL stop left, the gradient
+//! norms and the share of active conv units.
 //!
-//! Output folder: `policy.bpk` + `card.json` (the actor after the last finished episode),
-//! `train_log.csv` (one row per episode) and `checkpoint/` (`actor.bpk`, `critic.bpk`, the two
-//! Adam states and `state.json`). Starting again with the same folder and settings resumes after
-//! the last finished episode: every random choice of episode e (its simulation seed, its
-//! penetration rate, the action noise, the minibatch order) is drawn from generators seeded by
-//! (seed, e), so a resumed run repeats the uninterrupted one exactly.
+//! Output folder: `policy.bpk` + `card.json` (the best validated actor, or the last one before
+//! any validation), `train_log.csv` (one row per episode), `validation.csv` (one row per
+//! validation) and `checkpoint/` (`actor.bpk`, `critic.bpk`, the two Adam states, the best
+//! validated actor and `state.json`). Starting again with the same folder and settings resumes
+//! after the last finished update: every random choice of episode e (its simulation seed, its
+//! penetration rate, the action noise) and of the update after it (the minibatch order) is drawn
+//! from generators seeded by (seed, e), and updates cover aligned groups of episodes, so a
+//! resumed run repeats the uninterrupted one exactly.
 
 use std::path::Path;
 use std::time::Instant;
@@ -27,14 +33,20 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{to_vec, Agent, ObsLayout};
+use crate::agent::{Agent, ObsLayout};
 use crate::config::{episode_seed, TimeLimit, TrainConfig};
 use crate::error::RlError;
 use crate::gae::gae;
-use crate::ppo::{sample, update, values, Batch, Rollout, UpdateStats};
+use crate::ppo::{update, values, Batch, Rollout, UpdateStats, ValueScale};
+use crate::rollout::{collect, EpisodePlan};
 use crate::store::{
     actor_bytes, io, load_module, module_bytes, read, sha256_hex, write_atomic, PolicyCard, CARD, POLICY,
 };
+use crate::validation::{validate, write_csv, ValidationRow};
+use crate::value_norm::ValueNorm;
+
+/// The best validated actor in `checkpoint/` (what `policy.bpk` ships once a validation ran).
+pub const BEST: &str = "best_actor.bpk";
 
 /// One transition of an environment.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,6 +69,11 @@ pub trait Environment {
     /// environment has no predictor).
     fn predictor_seconds(&self) -> f64 {
         0.0
+    }
+    /// The validation score of the finished episode, higher is better (None: this environment
+    /// cannot be validated).
+    fn score(&self) -> Option<f64> {
+        None
     }
 }
 
@@ -83,6 +100,13 @@ impl Environment for weave_env::UpperEnv {
         self.controller()
             .and_then(|c| c.timings().into_iter().find(|(k, _)| k == "control_predict_s").map(|(_, v)| v))
             .unwrap_or(0.0)
+    }
+
+    /// The episode's correct-exit flow over its measured period [veh/(lane h)] (the measure the
+    /// reports compare: exits on the right lane, so that a missed exit buys no flow).
+    fn score(&self) -> Option<f64> {
+        let (sim, controller) = (self.simulation()?, self.controller()?);
+        Some(sim.metrics(controller, 0.0).correct_exit_flow_veh_per_lane_h)
     }
 
     fn step(&mut self, action: &[f32]) -> Result<Transition, RlError> {
@@ -142,6 +166,10 @@ pub struct EpisodeLog {
     pub policy_s: f64,
     #[serde(default)]
     pub update_s: f64,
+    /// The update this episode's rollout went into (episodes of one update share its losses,
+    /// KL, clip fraction and the other update columns).
+    #[serde(default)]
+    pub update: usize,
 }
 
 /// Running mean and variance (Welford) of the discounted return, for reward normalisation.
@@ -180,6 +208,14 @@ pub struct TrainState {
     /// The discounted return's running statistics (reward normalisation).
     #[serde(default)]
     pub return_stat: RunningStat,
+    /// The validations so far, and action 0's scores on the validation cases.
+    #[serde(default)]
+    pub validation: Vec<ValidationRow>,
+    #[serde(default)]
+    pub zero_scores: Vec<f64>,
+    /// The critic targets' running statistics (value normalisation).
+    #[serde(default)]
+    pub value_norm: ValueNorm,
 }
 
 /// What the caller knows about the run, for the card.
@@ -210,6 +246,7 @@ pub struct Progress {
 pub struct Trained {
     pub card: PolicyCard,
     pub log: Vec<EpisodeLog>,
+    pub validation: Vec<ValidationRow>,
     pub resumed: bool,
 }
 
@@ -224,18 +261,28 @@ fn optimiser(_cfg: &TrainConfig) -> burn::optim::ModuleOptimizer {
     AdamConfig::new().init()
 }
 
-/// Train on `env` into `out` (resuming from its checkpoint); `on_episode` sees every finished
-/// episode's log (after its checkpoint is written).
+/// Train on `envs` into `out` (resuming from its checkpoint): `cfg.rollouts` episodes per
+/// update, run at once on as many of the environments as there are (give two on two cores; the
+/// result does not depend on how many). `progress` follows the first environment's episode;
+/// `on_episode` sees the log after every update's checkpoint.
 pub fn train(
     cfg: &TrainConfig,
-    env: &mut dyn Environment,
+    envs: &mut [&mut (dyn Environment + Send)],
     out: &Path,
     info: &RunInfo,
     mut progress: impl FnMut(Progress),
     mut on_episode: impl FnMut(&[EpisodeLog]),
 ) -> Result<Trained, RlError> {
     cfg.validate()?;
-    let layout = env.layout();
+    let Some(layout) = envs.first().map(|e| e.layout()) else {
+        return Err(RlError::Config { field: "envs".into(), why: "training needs at least one environment".into() });
+    };
+    if envs.iter().any(|e| e.layout() != layout || e.episode_steps() != envs[0].episode_steps()) {
+        return Err(RlError::Config {
+            field: "envs".into(),
+            why: "the environments differ in layout or length".into(),
+        });
+    }
     let ck = out.join("checkpoint");
     std::fs::create_dir_all(&ck).map_err(io(&ck))?;
     let device = Device::flex().autodiff();
@@ -244,7 +291,7 @@ pub fn train(
     // threads (burn-flex sums of 4M elements and more), where the order of the partial sums
     // depends on how work is stolen. The learner's own operations run in a one-thread pool of
     // their own, so that a seed gives the same policy on any machine and beside any other work;
-    // the env keeps the global pool (its results do not depend on the thread count).
+    // the envs keep the global pool (their results do not depend on the thread count).
     let learner =
         rayon::ThreadPoolBuilder::new().num_threads(1).thread_name(|_| "weave-rl-learner".into()).build().map_err(
             |e| RlError::Config { field: "threads".into(), why: format!("cannot start the learner's thread: {e}") },
@@ -259,6 +306,9 @@ pub fn train(
         episodes_done: 0,
         log: Vec::new(),
         return_stat: RunningStat::default(),
+        validation: Vec::new(),
+        zero_scores: Vec::new(),
+        value_norm: ValueNorm::default(),
     };
     if resumed {
         let saved: TrainState = serde_json::from_slice(&read(&state_path)?)
@@ -283,67 +333,70 @@ pub fn train(
             *opt = loaded;
         }
     }
+    let horizon = envs[0].episode_steps().max(1) as f32;
     while st.episodes_done < cfg.episodes {
-        let e = st.episodes_done;
+        let first = st.episodes_done;
         let start = Instant::now();
-        let sim_seed = episode_seed(cfg.seed, e);
-        let penetration = cfg.penetrations[rng_for(cfg.seed, e, 1).random_range(0..cfg.penetrations.len())];
-        let mut noise = rng_for(cfg.seed, e, 2);
-        let mut roll = Rollout::default();
-        let horizon = env.episode_steps().max(1) as f32;
-        let mut obs = env.reset(sim_seed, penetration)?;
-        let log_std = to_vec(agent.log_std(&agent.actor));
-        let (mut ret, mut discounted) = (0.0, 0.0);
-        let (mut env_s, mut policy_s) = (0.0, 0.0);
-        let predictor_before = env.predictor_seconds();
-        loop {
-            let t_policy = Instant::now();
-            let mean = learner.install(|| to_vec(agent.means(&agent.actor, &[&obs], &device)));
-            let (action, logp) = sample(&mean, &log_std, &mut noise);
-            policy_s += t_policy.elapsed().as_secs_f64();
-            let t_env = Instant::now();
-            let tr = env.step(&action)?;
-            env_s += t_env.elapsed().as_secs_f64();
-            ret += tr.reward;
-            // Reward scaling by the running spread of the discounted return (its mean is not
-            // removed: shifting a reward changes what an episode's end is worth).
-            discounted = discounted * cfg.ppo.gamma + tr.reward;
-            st.return_stat.push(discounted);
-            let reward = if cfg.ppo.normalise_rewards { tr.reward / st.return_stat.std() } else { tr.reward };
-            roll.to_go.push(1.0 - roll.obs.len() as f32 / horizon);
-            roll.obs.push(std::mem::replace(&mut obs, tr.observation));
-            roll.actions.push(action);
-            roll.log_probs.push(logp);
-            roll.rewards.push(reward);
-            roll.dones.push(tr.done);
-            roll.terms.push(tr.terms);
-            progress(Progress {
+        // Updates cover aligned groups of `rollouts` episodes, so that a run resumed after an
+        // interruption repeats the uninterrupted one's groups.
+        let end = ((first / cfg.rollouts + 1) * cfg.rollouts).min(cfg.episodes);
+        let plans: Vec<EpisodePlan> = (first..end)
+            .map(|e| EpisodePlan {
                 episode: e,
-                episodes: cfg.episodes,
-                step: roll.rewards.len(),
-                partial_return: ret,
-                last_return: st.log.last().map(|l| l.episode_return),
-            });
-            if tr.done {
-                break;
+                sim_seed: episode_seed(cfg.seed, e),
+                penetration: cfg.penetrations[rng_for(cfg.seed, e, 1).random_range(0..cfg.penetrations.len())],
+                noise: rng_for(cfg.seed, e, 2),
+            })
+            .collect();
+        let last_return = st.log.last().map(|l| l.episode_return);
+        let mut report = |p: Progress| progress(Progress { last_return, ..p });
+        let mut episodes = collect(envs, &agent, plans, cfg.ppo.noise_hold_steps, cfg.episodes, &mut report)?;
+
+        let t_update = Instant::now();
+        // Reward scaling by the running spread of the discounted return, this update's
+        // episodes included (so that the first update is scaled by its own spread rather than
+        // by the few values seen at its start); its mean is not removed: shifting a reward
+        // changes what an episode's end is worth.
+        for ep in &episodes {
+            let mut discounted = 0.0;
+            for r in &ep.roll.rewards {
+                discounted = discounted * cfg.ppo.gamma + r;
+                st.return_stat.push(discounted);
             }
         }
-        let t_update = Instant::now();
-        let v = learner.install(|| values(&agent, &roll.obs, &roll.to_go, &device));
-        // At the time limit the traffic goes on: bootstrap with V(s_T) (its time to go is 0), or
-        // treat it as terminal (the paper's).
-        let (dones, last_value) = match cfg.ppo.time_limit {
-            TimeLimit::Terminal => (roll.dones.clone(), 0.0),
-            TimeLimit::Bootstrap => {
-                let tail = 1.0 - roll.obs.len() as f32 / horizon;
-                let last = learner.install(|| values(&agent, std::slice::from_ref(&obs), &[tail], &device))[0];
-                (vec![false; roll.dones.len()], last)
+        if cfg.ppo.normalise_rewards {
+            let std = st.return_stat.std();
+            for ep in &mut episodes {
+                ep.roll.rewards.iter_mut().for_each(|r| *r /= std);
             }
-        };
-        let (adv, rets) = gae(&roll.rewards, &v, &dones, last_value, cfg.ppo.gamma, cfg.ppo.gae_lambda);
-        let explained_variance = explained_variance(&rets, &v);
-        let lr_factor = cfg.ppo.lr_factor(e);
-        let batch = Batch { rollout: &roll, advantages: &adv, returns: &rets };
+        }
+        // Advantages per episode; at the time limit the traffic goes on: bootstrap with V(s_T)
+        // (its time to go is 0), or treat it as terminal (the paper's).
+        let norm = if cfg.ppo.value_norm { st.value_norm.scale() } else { ValueScale::IDENTITY };
+        let mut batch_roll = Rollout::default();
+        let (mut adv, mut rets, mut ev) = (Vec::new(), Vec::new(), Vec::new());
+        for ep in &episodes {
+            let roll = &ep.roll;
+            let v = learner.install(|| values(&agent, &roll.obs, &roll.to_go, norm, &device));
+            let (dones, last_value) = match cfg.ppo.time_limit {
+                TimeLimit::Terminal => (roll.dones.clone(), 0.0),
+                TimeLimit::Bootstrap => {
+                    let tail = 1.0 - roll.obs.len() as f32 / horizon;
+                    let last = learner
+                        .install(|| values(&agent, std::slice::from_ref(&ep.last_obs), &[tail], norm, &device))[0];
+                    (vec![false; roll.dones.len()], last)
+                }
+            };
+            let (a, r) = gae(&roll.rewards, &v, &dones, last_value, cfg.ppo.gamma, cfg.ppo.gae_lambda);
+            ev.push(explained_variance(&r, &v));
+            adv.extend(a);
+            rets.extend(r);
+            batch_roll.append(roll);
+        }
+        let lr_factor = cfg.ppo.lr_factor(first);
+        st.value_norm.push(&rets);
+        let value_norm = if cfg.ppo.value_norm { st.value_norm.scale() } else { ValueScale::IDENTITY };
+        let batch = Batch { rollout: &batch_roll, advantages: &adv, returns: &rets, value_norm };
         let stats: UpdateStats = learner.install(|| {
             update(
                 &mut agent,
@@ -351,47 +404,63 @@ pub fn train(
                 &batch,
                 &cfg.ppo,
                 lr_factor,
-                &mut rng_for(cfg.seed, e, 3),
+                &mut rng_for(cfg.seed, first, 3),
                 &device,
             )
         });
-        let probe: Vec<&[f32]> = roll.obs.iter().step_by((roll.obs.len() / 32).max(1)).map(|o| o.as_slice()).collect();
+        let probe: Vec<&[f32]> =
+            batch_roll.obs.iter().step_by((batch_roll.obs.len() / 32).max(1)).map(|o| o.as_slice()).collect();
         let active_units = learner.install(|| agent.active_share(&probe, &device));
         let update_s = t_update.elapsed().as_secs_f64();
-        let sum = |j: usize| roll.terms.iter().map(|t| t[j]).sum::<f64>();
-        st.log.push(EpisodeLog {
-            episode: e,
-            sim_seed,
-            penetration,
-            steps: roll.rewards.len(),
-            episode_return: ret,
-            speed_term: sum(0),
-            flow_term: sum(1),
-            miss_term: sum(2),
-            actor_loss: stats.actor_loss,
-            critic_loss: stats.critic_loss,
-            entropy: stats.entropy,
-            approx_kl: stats.approx_kl,
-            clip_fraction: stats.clip_fraction,
-            wall_s: start.elapsed().as_secs_f64(),
-            explained_variance,
-            learning_rate: cfg.ppo.actor_lr * lr_factor,
-            epochs: stats.epochs,
-            actor_grad_norm: stats.actor_grad_norm,
-            critic_grad_norm: stats.critic_grad_norm,
-            active_units,
-            env_s,
-            predictor_s: env.predictor_seconds() - predictor_before,
-            policy_s,
-            update_s,
-        });
-        st.episodes_done += 1;
+        let wall_s = start.elapsed().as_secs_f64();
+        for (ep, explained_variance) in episodes.iter().zip(ev) {
+            let sum = |j: usize| ep.roll.terms.iter().map(|t| t[j]).sum::<f64>();
+            st.log.push(EpisodeLog {
+                episode: ep.episode,
+                sim_seed: ep.sim_seed,
+                penetration: ep.penetration,
+                steps: ep.roll.rewards.len(),
+                episode_return: ep.raw_return,
+                speed_term: sum(0),
+                flow_term: sum(1),
+                miss_term: sum(2),
+                actor_loss: stats.actor_loss,
+                critic_loss: stats.critic_loss,
+                entropy: stats.entropy,
+                approx_kl: stats.approx_kl,
+                clip_fraction: stats.clip_fraction,
+                wall_s: wall_s / episodes.len() as f64,
+                explained_variance,
+                learning_rate: cfg.ppo.actor_lr * lr_factor,
+                epochs: stats.epochs,
+                actor_grad_norm: stats.actor_grad_norm,
+                critic_grad_norm: stats.critic_grad_norm,
+                active_units,
+                env_s: ep.env_s,
+                predictor_s: ep.predictor_s,
+                policy_s: ep.policy_s,
+                update_s: update_s / episodes.len() as f64,
+                update: first / cfg.rollouts,
+            });
+        }
+        st.episodes_done += episodes.len();
+        // Validation when this update crossed a multiple of `validation.every` episodes.
+        let every = cfg.validation.every;
+        if every > 0 && st.episodes_done / every > first / every {
+            let row = validate(envs, &agent, &cfg.validation, &mut st.zero_scores, st.episodes_done, &mut |_| {})?;
+            st.validation.push(row);
+            if best_index(&st.validation) == Some(st.validation.len() - 1) {
+                let p = ck.join(BEST);
+                write_atomic(&p, &actor_bytes(&agent.actor, &p)?)?;
+            }
+            write_csv(out, &st.validation)?;
+        }
         write_policy(out, cfg, &st, &agent, info)?;
         checkpoint(&ck, &agent, &opt_a, &opt_c, &st)?;
         on_episode(&st.log);
     }
     let card = write_policy(out, cfg, &st, &agent, info)?;
-    Ok(Trained { card, log: st.log, resumed })
+    Ok(Trained { card, log: st.log, validation: st.validation, resumed })
 }
 
 /// 1 - Var(returns - values) / Var(returns) (NaN when the returns do not vary).
@@ -407,6 +476,18 @@ pub fn explained_variance(returns: &[f64], values: &[f64]) -> f64 {
     } else {
         f64::NAN
     }
+}
+
+/// The index of the validation with the highest mean paired gain (the first of equals; a gain
+/// that is not a number, as with one case, counts as the lowest).
+pub fn best_index(rows: &[ValidationRow]) -> Option<usize> {
+    let key = |r: &ValidationRow| if r.gain.is_nan() { f64::NEG_INFINITY } else { r.gain };
+    (0..rows.len()).reduce(|b, i| if key(&rows[i]) > key(&rows[b]) { i } else { b })
+}
+
+/// The validation with the highest mean paired gain ([`best_index`]).
+pub fn best_validation(rows: &[ValidationRow]) -> Option<&ValidationRow> {
+    best_index(rows).map(|i| &rows[i])
 }
 
 fn checkpoint(
@@ -437,7 +518,12 @@ fn write_policy(
     info: &RunInfo,
 ) -> Result<PolicyCard, RlError> {
     let wp = out.join(POLICY);
-    let bytes = actor_bytes(&agent.actor, &wp)?;
+    // Once a validation ran, the folder ships the best validated actor, not the last.
+    let best = best_validation(&st.validation);
+    let bytes = match best {
+        Some(_) => read(&out.join("checkpoint").join(BEST))?,
+        None => actor_bytes(&agent.actor, &wp)?,
+    };
     write_atomic(&wp, &bytes)?;
     let returns: Vec<f64> = st.log.iter().map(|l| l.episode_return).collect();
     let last5 = &returns[returns.len().saturating_sub(5)..];
@@ -457,6 +543,7 @@ fn write_policy(
         mean_return_last5: if last5.is_empty() { f64::NAN } else { last5.iter().sum::<f64>() / last5.len() as f64 },
         wall_s: st.log.iter().map(|l| l.wall_s).sum(),
         sha256: sha256_hex(&bytes),
+        validation: best.cloned(),
     };
     write_atomic(&out.join(CARD), &serde_json::to_vec_pretty(&card).expect("card serialises"))?;
     let mut w = csv::Writer::from_writer(Vec::new());

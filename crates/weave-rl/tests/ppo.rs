@@ -12,8 +12,8 @@ use weave_rl::{train, PpoPolicy, RunInfo, Scope};
 fn run(cfg: &weave_rl::TrainConfig, out: &Path, steps: usize) -> weave_rl::Trained {
     // No lock: tests run in parallel threads, and training must repeat exactly even while other
     // threads load policies (burn's generator is one per process; `Agent::seeded`).
-    let mut env = Toy::new(small_layout(), steps);
-    train(cfg, &mut env, out, &RunInfo::default(), |_| {}, |_| {}).expect("training runs")
+    let (mut a, mut b) = (Toy::new(small_layout(), steps), Toy::new(small_layout(), steps));
+    train(cfg, &mut [&mut a, &mut b], out, &RunInfo::default(), |_| {}, |_| {}).expect("training runs")
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
@@ -76,6 +76,71 @@ fn the_same_seed_gives_the_same_policy_and_another_seed_another() {
 }
 
 #[test]
+fn one_environment_or_two_give_the_same_policy() {
+    // Two rollouts per update: run at once on two environments, or one after the other on one.
+    let (two, one) = (tmp("envs-two"), tmp("envs-one"));
+    let cfg = toy_config(Scope::Global, 4, 8);
+    let t_two = run(&cfg, &two, 16);
+    let mut env = Toy::new(small_layout(), 16);
+    let t_one = train(&cfg, &mut [&mut env], &one, &RunInfo::default(), |_| {}, |_| {}).expect("training runs");
+    let returns = |t: &weave_rl::Trained| t.log.iter().map(|l| l.episode_return).collect::<Vec<_>>();
+    assert_eq!(returns(&t_two), returns(&t_one));
+    assert_eq!(t_two.log.iter().map(|l| l.update).collect::<Vec<_>>(), [0, 0, 1, 1]);
+    assert_eq!(probe_actions(&two), probe_actions(&one));
+    for d in [two, one] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn validation_compares_with_action_zero_and_the_best_validated_policy_ships() {
+    let out = tmp("validation");
+    let mut cfg = toy_config(Scope::Global, 8, 2);
+    cfg.validation = weave_rl::ValidationConfig { every: 2, seeds: vec![9_001, 9_002], penetrations: vec![0.5] };
+    let t = run(&cfg, &out, 16);
+    assert_eq!(t.validation.iter().map(|r| r.episodes).collect::<Vec<_>>(), [2, 4, 6, 8]);
+    // Action 0 scores -0.25 per step on the toy (target 0.5): -4 over 16 steps, on every case.
+    for r in &t.validation {
+        assert_eq!(r.cases, 2);
+        assert!((r.zero_score + 4.0).abs() < 1e-6, "{r:?}");
+        assert!((r.gain - (r.policy_score - r.zero_score)).abs() < 1e-9, "{r:?}");
+        assert!(r.low <= r.gain && r.gain <= r.high, "{r:?}");
+    }
+    // The mean action moves toward the target: the last validation gains over action 0.
+    assert!(t.validation.last().unwrap().gain > 0.0, "{:?}", t.validation);
+    // The card names the best validation, and the shipped weights are the best validated actor's.
+    let best = t.validation.iter().map(|r| r.gain).fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(t.card.validation.as_ref().map(|r| r.gain), Some(best));
+    assert_eq!(read(&out.join("policy.bpk")), read(&out.join("checkpoint").join(weave_rl::train::BEST)));
+    let csv = std::fs::read_to_string(out.join("validation.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    // An environment without a score cannot be validated: a clear error, not a panic.
+    let _ = std::fs::remove_dir_all(&out);
+    let mut env = NoScore(Toy::new(small_layout(), 16));
+    let err = train(&cfg, &mut [&mut env], &out, &RunInfo::default(), |_| {}, |_| {}).unwrap_err().to_string();
+    assert!(err.starts_with("validation:"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The toy without a validation score.
+struct NoScore(Toy);
+
+impl weave_rl::Environment for NoScore {
+    fn layout(&self) -> weave_rl::ObsLayout {
+        self.0.layout()
+    }
+    fn episode_steps(&self) -> usize {
+        self.0.episode_steps()
+    }
+    fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, weave_rl::RlError> {
+        self.0.reset(seed, penetration)
+    }
+    fn step(&mut self, action: &[f32]) -> Result<weave_rl::Transition, weave_rl::RlError> {
+        self.0.step(action)
+    }
+}
+
+#[test]
 fn an_interrupted_run_resumes_to_the_same_policy() {
     let (whole, split) = (tmp("whole"), tmp("split"));
     let cfg = toy_config(Scope::Local { window: 1 }, 4, 5);
@@ -97,7 +162,7 @@ fn an_interrupted_run_resumes_to_the_same_policy() {
     let mut other = cfg.clone();
     other.ppo.clip = 0.3;
     let mut env = Toy::new(small_layout(), 16);
-    let err = train(&other, &mut env, &split, &RunInfo::default(), |_| {}, |_| {}).unwrap_err().to_string();
+    let err = train(&other, &mut [&mut env], &split, &RunInfo::default(), |_| {}, |_| {}).unwrap_err().to_string();
     assert!(err.starts_with("out:"), "{err}");
     for d in [whole, split] {
         let _ = std::fs::remove_dir_all(d);
@@ -170,7 +235,7 @@ fn gae_bootstraps_the_time_limit_with_the_last_value() {
 fn the_critic_fits_a_fixed_rollouts_returns() {
     use burn::prelude::*;
     use rand::SeedableRng;
-    use weave_rl::ppo::{update, values, Batch, Rollout};
+    use weave_rl::ppo::{update, values, Batch, Rollout, ValueScale};
     use weave_rl::Environment;
 
     let layout = small_layout();
@@ -198,13 +263,13 @@ fn the_critic_fits_a_fixed_rollouts_returns() {
         .map(|(o, &g)| 4.0 * (o[..6].iter().map(|&x| f64::from(x)).sum::<f64>() / 6.0 - 0.5) + f64::from(g))
         .collect();
     let zeros = vec![0.0; returns.len()];
-    let batch = Batch { rollout: &roll, advantages: &zeros, returns: &returns };
+    let batch = Batch { rollout: &roll, advantages: &zeros, returns: &returns, value_norm: ValueScale::IDENTITY };
     let (mut oa, mut oc) = (burn::optim::AdamConfig::new().init(), burn::optim::AdamConfig::new().init());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     for _ in 0..40 {
         update(&mut agent, (&mut oa, &mut oc), &batch, &cfg.ppo, 1.0, &mut rng, &device);
     }
-    let v = values(&agent, &roll.obs, &roll.to_go, &device);
+    let v = values(&agent, &roll.obs, &roll.to_go, ValueScale::IDENTITY, &device);
     let ev = weave_rl::explained_variance(&returns, &v);
     assert!(ev > 0.9, "explained variance {ev}");
 }

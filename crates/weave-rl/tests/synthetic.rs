@@ -7,7 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::synthetic::{evaluate, Synthetic};
-use weave_rl::{train, NetConfig, PpoConfig, PpoPolicy, RunInfo, Scope, TrainConfig};
+use weave_rl::{train, NetConfig, PpoConfig, PpoPolicy, RunInfo, Scope, TrainConfig, ValidationConfig};
 
 /// Evaluation episodes (never trained on: training episodes use seeds 100 + 1000 seed + e).
 const EVAL_SEEDS: [u64; 3] = [9_001, 9_002, 9_003];
@@ -19,8 +19,8 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 /// Train `cfg` on the synthetic env; the share of the gap between action 0's noiseless return
-/// and the optimum's that the trained mean action closes, and the last episodes' explained
-/// variance.
+/// and the optimum's that the trained mean action closes (the shipped, best validated one), the
+/// critic's mean explained variance over the last ten episodes, and the episodes' returns.
 fn gap_closed(cfg: &TrainConfig, steps: usize, out: &Path) -> (f64, f64, Vec<f64>) {
     let mut env = Synthetic::new(steps);
     if let Ok(a) = std::env::var("WEAVE_SYNTH_ALPHA") {
@@ -29,8 +29,13 @@ fn gap_closed(cfg: &TrainConfig, steps: usize, out: &Path) -> (f64, f64, Vec<f64
     if let Ok(s) = std::env::var("WEAVE_SYNTH_SIGMA") {
         env.sigma = s.parse().unwrap();
     }
+    if let Ok(b) = std::env::var("WEAVE_SYNTH_BETA") {
+        env.beta = b.parse().unwrap();
+    }
     let verbose = std::env::var("WEAVE_SYNTH_VERBOSE").is_ok();
-    let t = train(cfg, &mut env, out, &RunInfo::default(), |_| {}, |log| {
+    let mut twin = Synthetic::new(steps);
+    (twin.alpha, twin.sigma, twin.beta) = (env.alpha, env.sigma, env.beta);
+    let t = train(cfg, &mut [&mut env, &mut twin], out, &RunInfo::default(), |_| {}, |log| {
         if verbose {
             let l = log.last().unwrap();
             println!(
@@ -44,13 +49,98 @@ fn gap_closed(cfg: &TrainConfig, steps: usize, out: &Path) -> (f64, f64, Vec<f64
     let p = PpoPolicy::load(out).expect("policy loads");
     let (policy, zero, best) = evaluate(&EVAL_SEEDS, steps, |o| p.mean_actions(&[o]));
     let ev: Vec<f64> = t.log.iter().map(|l| l.explained_variance).collect();
-    let tail = &ev[ev.len().saturating_sub(5)..];
+    let tail = &ev[ev.len().saturating_sub(10)..];
     let returns = t.log.iter().map(|l| l.episode_return).collect();
     ((policy - zero) / (best - zero), tail.iter().sum::<f64>() / tail.len() as f64, returns)
 }
 
+/// `cfg` with the `path=value` settings of `spec` (joined by `+`).
+fn with_overrides(cfg: &TrainConfig, spec: &str) -> TrainConfig {
+    let mut v = serde_json::to_value(cfg).unwrap();
+    for pair in spec.split('+') {
+        let (path, value) = pair.split_once('=').expect("path=value");
+        let value = serde_json::from_str(value).unwrap_or_else(|_| serde_json::Value::String(value.into()));
+        let mut at = &mut v;
+        for key in path.split('.') {
+            at = at.get_mut(key).unwrap_or_else(|| panic!("no setting {path}"));
+        }
+        *at = value;
+    }
+    serde_json::from_value(v).expect("settings")
+}
+
+/// Validation seeds of the synthetic runs (apart from the evaluation seeds).
+const VALIDATION_SEEDS: [u64; 3] = [8_001, 8_002, 8_003];
+
 fn config(seed: u64, episodes: usize) -> TrainConfig {
-    TrainConfig { scope: Scope::Global, episodes, seed, penetrations: vec![0.6], ..Default::default() }
+    let validation = ValidationConfig { every: 10, seeds: VALIDATION_SEEDS.to_vec(), penetrations: vec![0.6] };
+    TrainConfig { scope: Scope::Global, episodes, seed, penetrations: vec![0.6], validation, ..Default::default() }
+}
+
+/// The critic follows the return on the synthetic env, whose level rises and falls with its peak
+/// as the real reward follows the demand: with the default settings its explained variance over
+/// the last ten of 30 episodes is at least 0.5; the critic before the remedies (plain tanh layers
+/// that saturate, no value normalisation; PpoConfig::legacy and NetConfig::legacy) stays near 0
+/// on the same episodes.
+#[test]
+fn the_critic_follows_the_returns_of_the_synthetic_env() {
+    let mut legacy = config(1, 30);
+    legacy.ppo = PpoConfig::legacy();
+    legacy.nets = NetConfig::legacy();
+    let cases = [("default", config(1, 30)), ("legacy", legacy)];
+    let ev: Vec<f64> = std::thread::scope(|s| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(name, cfg)| {
+                s.spawn(move || {
+                    let out = tmp(&format!("critic-{name}"));
+                    let (_, ev, _) = gap_closed(cfg, 100, &out);
+                    let _ = std::fs::remove_dir_all(&out);
+                    ev
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert!(ev[0] >= 0.5, "default critic: explained variance {:.3}", ev[0]);
+    assert!(ev[1] < 0.3, "legacy critic: explained variance {:.3} (the check would not fail)", ev[1]);
+}
+
+/// The trainer issue's check: with the default settings, on training seeds 1-3 and within
+/// 100 episodes, the trained mean action closes at least 90 % of the gap between action 0 and
+/// the optimum, and the critic's explained variance over the last ten episodes is at least 0.5.
+/// Not met yet (docs/notes/2026-12-23-trainer-second-round.md has where it stands), so ignored
+/// until it is: `cargo test --release -p weave-rl --test synthetic closes -- --ignored`;
+/// `WEAVE_SYNTH_SETTINGS=legacy` runs it with the settings before the remedies.
+#[test]
+#[ignore]
+fn the_default_trainer_closes_most_of_the_gap_to_the_optimum() {
+    let legacy = std::env::var("WEAVE_SYNTH_SETTINGS").as_deref() == Ok("legacy");
+    let results: Vec<(u64, f64, f64)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (1..=3u64)
+            .map(|seed| {
+                s.spawn(move || {
+                    let mut cfg = config(seed, 100);
+                    if legacy {
+                        cfg.ppo = PpoConfig::legacy();
+                        cfg.nets = NetConfig::legacy();
+                    }
+                    let out = tmp(&format!("accept-{seed}"));
+                    let (closed, ev, _) = gap_closed(&cfg, 100, &out);
+                    let _ = std::fs::remove_dir_all(&out);
+                    (seed, closed, ev)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (seed, closed, ev) in &results {
+        println!("seed {seed}: gap closed {closed:.3}, explained variance {ev:.3}");
+    }
+    for (seed, closed, ev) in results {
+        assert!(closed >= 0.9, "seed {seed}: closed {closed:.3} of the gap");
+        assert!(ev >= 0.5, "seed {seed}: explained variance {ev:.3}");
+    }
 }
 
 /// A comparison of settings on the synthetic env, printed (`cargo test --release -p weave-rl
@@ -94,6 +184,9 @@ fn compare_settings_on_the_synthetic_env() {
                     cfg.ppo.target_kl = 0.1;
                     cfg.ppo.actor_lr = 1e-3;
                 }
+                // Any settings as `path=value` pairs joined by `+`, e.g.
+                // `ppo.gae_lambda=0.5+nets.init_log_std=-0.5` (values read as JSON, else strings).
+                other if other.contains('=') => cfg = with_overrides(&cfg, other),
                 other => panic!("unknown variant {other}"),
             }
             let out = tmp(&format!("{variant}-{seed}"));

@@ -24,6 +24,7 @@
 //! | [`capacity`] | breakdown flag and capacity-drop estimate |
 //! | [`time_spent`] | total time spent and delay over the road and the origin queues |
 //! | [`safety`] | surrogate safety and comfort: time-to-collision, hard braking, jerk |
+//! | [`stats`] | mean and spread over seeds, paired comparisons of two controllers on the same seeds |
 //! | [`sim`] | the step pipeline and its phase order |
 //! | `insertion` | initial vehicles and insertion of queue heads at the road start |
 //! | [`scripted`] | vehicles on a prescribed speed profile |
@@ -52,6 +53,7 @@ pub mod safety;
 pub mod scripted;
 pub mod sim;
 pub mod spec;
+pub mod stats;
 pub mod time_spent;
 pub mod validate;
 pub mod vehicle;

@@ -20,11 +20,13 @@ pub struct Toy {
     t: usize,
     rng: ChaCha8Rng,
     pen: f32,
+    /// The episode's return so far (its validation score).
+    ret: f64,
 }
 
 impl Toy {
     pub fn new(layout: ObsLayout, steps: usize) -> Self {
-        Self { layout, steps, t: 0, rng: ChaCha8Rng::seed_from_u64(0), pen: 0.0 }
+        Self { layout, steps, t: 0, rng: ChaCha8Rng::seed_from_u64(0), pen: 0.0, ret: 0.0 }
     }
 
     fn obs(&mut self) -> Vec<f32> {
@@ -47,13 +49,19 @@ impl Environment for Toy {
     fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, RlError> {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.t = 0;
+        self.ret = 0.0;
         self.pen = penetration as f32;
         Ok(self.obs())
+    }
+
+    fn score(&self) -> Option<f64> {
+        Some(self.ret)
     }
 
     fn step(&mut self, action: &[f32]) -> Result<Transition, RlError> {
         self.t += 1;
         let err: f32 = action.iter().map(|a| (a.clamp(-1.0, 1.0) - TARGET).powi(2)).sum::<f32>() / action.len() as f32;
+        self.ret -= f64::from(err);
         Ok(Transition {
             observation: self.obs(),
             reward: -f64::from(err),
@@ -74,6 +82,7 @@ pub fn toy_config(scope: weave_rl::Scope, episodes: usize, seed: u64) -> weave_r
     cfg.ppo.minibatch = 32;
     // Each step's reward depends on its own action only (a contextual bandit): no discounting.
     cfg.ppo.gamma = 0.0;
+    cfg.validation.every = 0;
     cfg
 }
 

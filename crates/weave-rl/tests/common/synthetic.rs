@@ -2,10 +2,11 @@
 //! of 20 cells, 5 past steps of 3 features per cell, 5 action components per cell (300 in all),
 //! no simulator.
 //!
-//! Each cell c (lane l, index i) has a state d_c(t) in [0, 1], a travelling wave per lane plus
-//! noise:
+//! Each cell c (lane l, index i) has a state d_c(t) in [0, 1], a travelling wave per lane on a
+//! peak that builds and falls over the episode's T steps, plus noise:
 //!
-//!   d_c(t) = clamp(0.5 + 0.45 sin(2 pi (i / 20 + phi_l) - omega_l t) + 0.05 n, 0, 1)
+//!   d_c(t) = clamp(m(t) + 0.35 sin(2 pi (i / 20 + phi_l) - omega_l t) + 0.05 n, 0, 1),
+//!   m(t)   = 0.35 + 0.3 sin(pi t / T)
 //!
 //! with phases phi_l and speeds omega_l drawn per episode. The observation holds, per cell and
 //! past step, (d, 0.1 + 0.5 d, 1 - d) in the real observation's order (occupancy, count, speed)
@@ -18,7 +19,12 @@
 //!
 //!   r = -alpha [ mean_{c,j} (a_{c,j} - a*_{c,j})^2
 //!                + mean_{(c, c+1) on a lane, j} ((a_{c,j} - a_{c+1,j}) - (a*_{c,j} - a*_{c+1,j}))^2 ]
-//!       + sigma e,   e ~ N(0, 1), shared by all cells
+//!       - beta mean_c d_c + sigma e,   e ~ N(0, 1), shared by all cells
+//!
+//! The level term -beta mean_c d_c does not depend on the action: as the real reward's speed and
+//! flow terms follow the demand, the return's level follows the peak, and a critic that does not
+//! track it leaves the advantages with the level's spread (beta = 5: the level moves by about 1.5
+//! per step over the episode, three times the noise).
 //!
 //! with a = clip(action, -1, 1). Action 0 is far from the optimum (the offsets b_j), the constant
 //! best action closes only part of the gap (the state terms carry the rest), and sigma = 0.5 is
@@ -45,6 +51,8 @@ pub struct Synthetic {
     /// Reward weight alpha and noise sigma.
     pub alpha: f64,
     pub sigma: f64,
+    /// Weight of the action-independent level term.
+    pub beta: f64,
     t: usize,
     rng: ChaCha8Rng,
     phase: [f32; LANES],
@@ -52,6 +60,8 @@ pub struct Synthetic {
     pen: f32,
     /// Past states, newest first: DEPTH frames of cells.
     history: Vec<Vec<f32>>,
+    /// The episode's noiseless return of the action terms so far (its validation score).
+    score: f64,
 }
 
 impl Synthetic {
@@ -60,12 +70,14 @@ impl Synthetic {
             steps,
             alpha: 10.0,
             sigma: 0.5,
+            beta: 5.0,
             t: 0,
             rng: ChaCha8Rng::seed_from_u64(0),
             phase: [0.0; LANES],
             omega: [0.0; LANES],
             pen: 0.0,
             history: Vec::new(),
+            score: 0.0,
         }
     }
 
@@ -75,12 +87,13 @@ impl Synthetic {
 
     fn state(&mut self) -> Vec<f32> {
         let t = self.t as f32;
+        let peak = 0.35 + 0.3 * (std::f32::consts::PI * t / self.steps.max(1) as f32).sin();
         let mut d = Vec::with_capacity(LANES * CELLS_PER_LANE);
         for l in 0..LANES {
             for i in 0..CELLS_PER_LANE {
                 let n: f32 = self.rng.sample(StandardNormal);
                 let x = i as f32 / CELLS_PER_LANE as f32 + self.phase[l];
-                let v = 0.5 + 0.45 * (std::f32::consts::TAU * x - self.omega[l] * t).sin() + 0.05 * n;
+                let v = peak + 0.35 * (std::f32::consts::TAU * x - self.omega[l] * t).sin() + 0.05 * n;
                 d.push(v.clamp(0.0, 1.0));
             }
         }
@@ -148,6 +161,10 @@ impl Environment for Synthetic {
         Self::layout()
     }
 
+    fn score(&self) -> Option<f64> {
+        Some(self.score)
+    }
+
     fn episode_steps(&self) -> usize {
         self.steps
     }
@@ -155,6 +172,7 @@ impl Environment for Synthetic {
     fn reset(&mut self, seed: u64, penetration: f64) -> Result<Vec<f32>, RlError> {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.t = 0;
+        self.score = 0.0;
         self.pen = penetration as f32;
         for l in 0..LANES {
             self.phase[l] = self.rng.random_range(0.0..1.0);
@@ -167,7 +185,11 @@ impl Environment for Synthetic {
 
     fn step(&mut self, action: &[f32]) -> Result<Transition, RlError> {
         let noise: f64 = self.rng.sample(StandardNormal);
-        let reward = -self.alpha * self.loss(action) + self.sigma * noise;
+        let d = &self.history[0];
+        let level = d.iter().map(|&x| f64::from(x)).sum::<f64>() / d.len() as f64;
+        let loss = self.loss(action);
+        self.score -= self.alpha * loss;
+        let reward = -self.alpha * loss - self.beta * level + self.sigma * noise;
         self.t += 1;
         let next = self.state();
         self.history.insert(0, next);

@@ -1,7 +1,7 @@
 //! Mean and spread over seeds, and paired comparisons of two controllers on the same seeds.
 //!
 //! The simulator draws the arrivals, the drivers and the fleet draw of every vehicle from streams
-//! of the master seed that no controller touches ([`weave_sim::demand`]), so two controllers run
+//! of the master seed that no controller touches ([`crate::demand`]), so two controllers run
 //! at one seed see the same demand (common random numbers). Their difference on a seed is then
 //! free of the demand's luck, and the paired difference is far tighter than the difference of
 //! two means:

@@ -1,0 +1,170 @@
+//! Episodes of the current policy: the rollouts a PPO update learns from, collected on several
+//! environments at once (one thread each).
+//!
+//! Every random choice of an episode (its simulation seed, its penetration rate, its action
+//! noise) comes from generators seeded by (training seed, episode index), and the policy is
+//! the same for all episodes of an update, so which environment runs which episode, and in
+//! which order the threads finish, changes nothing: a seed gives the same rollouts on one
+//! environment or on two.
+
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::prelude::*;
+use rand_chacha::ChaCha8Rng;
+
+use crate::agent::{to_vec, Agent};
+use crate::error::RlError;
+use crate::ppo::{draw_noise, perturb, Rollout};
+use crate::train::{Environment, Progress};
+
+/// What an episode is: its index, simulation seed and CAV share, and its noise generator.
+pub struct EpisodePlan {
+    pub episode: usize,
+    pub sim_seed: u64,
+    pub penetration: f64,
+    pub noise: ChaCha8Rng,
+}
+
+/// One finished episode.
+pub struct Episode {
+    pub episode: usize,
+    pub sim_seed: u64,
+    pub penetration: f64,
+    /// Transitions with the raw rewards (the trainer normalises them).
+    pub roll: Rollout,
+    /// The undiscounted sum of the raw rewards.
+    pub raw_return: f64,
+    /// The observation after the last step (for the time-limit bootstrap).
+    pub last_obs: Vec<f32>,
+    /// Wall time [s]: environment steps, of which HV prediction, and policy forward passes.
+    pub env_s: f64,
+    pub predictor_s: f64,
+    pub policy_s: f64,
+    pub wall_s: f64,
+}
+
+/// The inference copy of `agent` (no autodiff graph), for rollouts on other threads.
+pub fn inference_copy(agent: &Agent) -> Agent {
+    Agent { actor: agent.actor.valid(), critic: agent.critic.valid(), ..agent.clone() }
+}
+
+/// Run one episode of `agent` (means plus held Gaussian noise of its log-std) on `env`.
+pub fn run_episode(
+    env: &mut dyn Environment,
+    agent: &Agent,
+    mut plan: EpisodePlan,
+    noise_hold_steps: usize,
+    episodes: usize,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Episode, RlError> {
+    let start = Instant::now();
+    let device = Device::flex();
+    let mut roll = Rollout::default();
+    let horizon = env.episode_steps().max(1) as f32;
+    let mut obs = env.reset(plan.sim_seed, plan.penetration)?;
+    let log_std = to_vec(agent.log_std(&agent.actor));
+    let (mut env_s, mut policy_s, mut ret) = (0.0, 0.0, 0.0);
+    let predictor_before = env.predictor_seconds();
+    let mut z = Vec::new();
+    loop {
+        let t_policy = Instant::now();
+        let mean = to_vec(agent.means(&agent.actor, &[&obs], &device));
+        // The exploration noise is drawn afresh every `noise_hold_steps` steps and held in
+        // between: a perturbation of the weights that lasts long enough for the traffic to
+        // answer it.
+        if roll.obs.len() % noise_hold_steps == 0 {
+            z = draw_noise(mean.len(), &mut plan.noise);
+        }
+        let (action, logp) = perturb(&mean, &log_std, &z);
+        policy_s += t_policy.elapsed().as_secs_f64();
+        let t_env = Instant::now();
+        let tr = env.step(&action)?;
+        env_s += t_env.elapsed().as_secs_f64();
+        ret += tr.reward;
+        roll.to_go.push(1.0 - roll.obs.len() as f32 / horizon);
+        roll.obs.push(std::mem::replace(&mut obs, tr.observation));
+        roll.actions.push(action);
+        roll.log_probs.push(logp);
+        roll.rewards.push(tr.reward);
+        roll.dones.push(tr.done);
+        roll.terms.push(tr.terms);
+        progress(Progress {
+            episode: plan.episode,
+            episodes,
+            step: roll.rewards.len(),
+            partial_return: ret,
+            last_return: None,
+        });
+        if tr.done {
+            break;
+        }
+    }
+    Ok(Episode {
+        episode: plan.episode,
+        sim_seed: plan.sim_seed,
+        penetration: plan.penetration,
+        roll,
+        raw_return: ret,
+        last_obs: obs,
+        env_s,
+        predictor_s: env.predictor_seconds() - predictor_before,
+        policy_s,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Run `jobs` on `envs`, as many at once as there are environments (one thread each, the first
+/// on this thread with `progress`); the results come back in the order of `jobs`.
+pub fn on_envs<J: Send, T: Send>(
+    envs: &mut [&mut (dyn Environment + Send)],
+    jobs: Vec<J>,
+    run: impl Fn(&mut dyn Environment, J, &mut dyn FnMut(Progress)) -> Result<T, RlError> + Sync,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Vec<T>, RlError> {
+    if envs.is_empty() {
+        return Err(RlError::Config { field: "envs".into(), why: "training needs at least one environment".into() });
+    }
+    let mut done = Vec::with_capacity(jobs.len());
+    let mut jobs = jobs.into_iter().peekable();
+    while jobs.peek().is_some() {
+        let wave: Vec<J> = jobs.by_ref().take(envs.len()).collect();
+        let results: Vec<Result<T, RlError>> = std::thread::scope(|s| {
+            let mut wave = wave.into_iter();
+            let (first_env, rest) = envs.split_first_mut().expect("at least one environment");
+            let first_job = wave.next().expect("a wave has a job");
+            let run = &run;
+            let handles: Vec<_> = rest
+                .iter_mut()
+                .zip(wave)
+                .map(|(env, job)| s.spawn(move || run(&mut **env, job, &mut |_| {})))
+                .collect();
+            let mut out = vec![run(&mut **first_env, first_job, progress)];
+            out.extend(handles.into_iter().map(|h| h.join().expect("a rollout thread panicked")));
+            out
+        });
+        for r in results {
+            done.push(r?);
+        }
+    }
+    Ok(done)
+}
+
+/// Run the episodes of `plans` with `agent` on `envs` (in parallel, [`on_envs`]); the episodes
+/// come back in the order of `plans`.
+pub fn collect(
+    envs: &mut [&mut (dyn Environment + Send)],
+    agent: &Agent,
+    plans: Vec<EpisodePlan>,
+    noise_hold_steps: usize,
+    episodes: usize,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Vec<Episode>, RlError> {
+    let policy = inference_copy(agent);
+    on_envs(
+        envs,
+        plans,
+        |env, plan, report| run_episode(env, &policy, plan, noise_hold_steps, episodes, report),
+        progress,
+    )
+}
