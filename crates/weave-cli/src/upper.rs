@@ -161,7 +161,7 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
             let factory: weave_env::PredictorFactory = Box::new(move || {
                 weave_experiments::setup::predictor(&name, None).expect("the predictor loaded once already")
             });
-            UpperEnv::new(spec.clone(), env_cfg.clone(), factory).context("environment settings")
+            UpperEnv::new(spec.clone(), env_cfg, factory).context("environment settings")
         })
         .collect::<Result<Vec<_>>>()?;
     let mut env_refs: Vec<&mut (dyn weave_rl::Environment + Send)> =

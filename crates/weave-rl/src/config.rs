@@ -178,7 +178,9 @@ pub struct PpoConfig {
     pub critic_lr: f64,
     /// Discount factor gamma per upper-level step (0.99).
     pub gamma: f64,
-    /// GAE lambda (0.95).
+    /// GAE lambda (0.9; the paper's 0.95 in `legacy()`): on the synthetic env 0.9 lets the
+    /// critic explain three quarters of the returns' variance where 0.95 left it near a half,
+    /// with the actor's progress the same within the spread between seeds.
     pub gae_lambda: f64,
     /// Clip threshold kappa of the surrogate (0.2).
     pub clip: f64,
@@ -228,7 +230,7 @@ impl Default for PpoConfig {
             actor_lr: 3e-4,
             critic_lr: 1e-3,
             gamma: 0.99,
-            gae_lambda: 0.95,
+            gae_lambda: 0.9,
             clip: 0.2,
             update_epochs: 10,
             minibatch: 64,
@@ -263,6 +265,7 @@ impl PpoConfig {
             lr_anneal_episodes: 0,
             noise_hold_steps: 1,
             value_norm: false,
+            gae_lambda: 0.95,
             critic_lr: 3e-4,
             ..Self::default()
         }

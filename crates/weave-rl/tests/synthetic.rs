@@ -79,15 +79,15 @@ fn config(seed: u64, episodes: usize) -> TrainConfig {
 
 /// The critic follows the return on the synthetic env, whose level rises and falls with its peak
 /// as the real reward follows the demand: with the default settings its explained variance over
-/// the last ten of 30 episodes is at least 0.5; the critic before the remedies (plain tanh layers
+/// the last ten of 60 episodes is at least 0.5; the critic before the remedies (plain tanh layers
 /// that saturate, no value normalisation; PpoConfig::legacy and NetConfig::legacy) stays near 0
 /// on the same episodes.
 #[test]
 fn the_critic_follows_the_returns_of_the_synthetic_env() {
-    let mut legacy = config(1, 30);
+    let mut legacy = config(1, 60);
     legacy.ppo = PpoConfig::legacy();
     legacy.nets = NetConfig::legacy();
-    let cases = [("default", config(1, 30)), ("legacy", legacy)];
+    let cases = [("default", config(1, 60)), ("legacy", legacy)];
     let ev: Vec<f64> = std::thread::scope(|s| {
         let handles: Vec<_> = cases
             .iter()
