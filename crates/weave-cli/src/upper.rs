@@ -187,6 +187,11 @@ pub fn train_upper(a: TrainUpperArgs) -> Result<()> {
         &a.out,
         &info,
         |p| {
+            if let Some((done, cases)) = p.validation_case {
+                // Cases run two at a time; the first of each pair reports.
+                pb.set_message(format!("validation against action 0: case {done} of {cases}"));
+                return;
+            }
             pb.set_position(p.step as u64);
             let last = p.last_return.map(|r| format!(", last return {r:.1}")).unwrap_or_default();
             pb.set_message(format!("episode {}/{}: return {:.1}{last}", p.episode + 1, p.episodes, p.partial_return));

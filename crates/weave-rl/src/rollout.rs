@@ -95,6 +95,7 @@ pub fn run_episode(
             step: roll.rewards.len(),
             partial_return: ret,
             last_return: None,
+            validation_case: None,
         });
         if tr.done {
             break;

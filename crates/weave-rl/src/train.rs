@@ -239,6 +239,9 @@ pub struct Progress {
     pub partial_return: f64,
     /// Return of the last finished episode.
     pub last_return: Option<f64>,
+    /// During a validation: the cases finished and the cases in all (the other fields then
+    /// stand still).
+    pub validation_case: Option<(usize, usize)>,
 }
 
 /// The outcome of [`train`].
@@ -447,7 +450,7 @@ pub fn train(
         // Validation when this update crossed a multiple of `validation.every` episodes.
         let every = cfg.validation.every;
         if every > 0 && st.episodes_done / every > first / every {
-            let row = validate(envs, &agent, &cfg.validation, &mut st.zero_scores, st.episodes_done, &mut |_| {})?;
+            let row = validate(envs, &agent, &cfg.validation, &mut st.zero_scores, st.episodes_done, &mut progress)?;
             st.validation.push(row);
             if best_index(&st.validation) == Some(st.validation.len() - 1) {
                 let p = ck.join(BEST);

@@ -89,7 +89,14 @@ pub fn scores(
         cases.iter().copied().enumerate().collect(),
         |env, (i, case), report| {
             let s = score_episode(env, policy.as_ref(), case)?;
-            report(Progress { episode: i, episodes: n, step: 0, partial_return: s, last_return: None });
+            report(Progress {
+                episode: 0,
+                episodes: 0,
+                step: 0,
+                partial_return: s,
+                last_return: None,
+                validation_case: Some((i + 1, n)),
+            });
             Ok(s)
         },
         progress,
