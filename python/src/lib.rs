@@ -118,8 +118,7 @@ fn run_simulation(
 ) -> Result<String, AnyError> {
     let o = setup::Overrides { penetration: Some(penetration), duration_s: duration, ..Default::default() };
     let spec = setup::apply(spec, &o)?;
-    let kind: weave_control::ControllerKind =
-        controller.parse::<weave_control::ControllerKind>().map_err(AnyError::from)?;
+    let kind: weave_control::ControllerKind = controller.parse().map_err(AnyError::from)?;
     let settings = weave_control::ControllerSettings::default();
     let source =
         setup::ControllerSource { settings: &settings, predictor, predictor_model: None, policy, solver: None };

@@ -31,7 +31,7 @@ use crate::config::{CriticLoss, PpoConfig, RatioKind};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
-/// One episode's transitions.
+/// Transitions of one episode, or of several one after the other (an update's batch).
 #[derive(Clone, Debug, Default)]
 pub struct Rollout {
     pub obs: Vec<Vec<f32>>,
@@ -75,11 +75,6 @@ pub fn perturb(mean: &[f32], log_std: &[f32], z: &[f64]) -> (Vec<f32>, Vec<f32>)
         logp.push((-0.5 * z * z - f64::from(ls) - 0.5 * LN_2PI) as f32);
     }
     (a, logp)
-}
-
-/// A sample of N(mean, exp(log_std)^2) and its per-dimension log densities.
-pub fn sample(mean: &[f32], log_std: &[f32], rng: &mut impl Rng) -> (Vec<f32>, Vec<f32>) {
-    perturb(mean, log_std, &draw_noise(mean.len(), rng))
 }
 
 /// Log density of `action` under N(mean, exp(log_std)^2), summed over the dimensions.

@@ -375,7 +375,8 @@ pub fn train(
         }
         // Advantages per episode; at the time limit the traffic goes on: bootstrap with V(s_T)
         // (its time to go is 0), or treat it as terminal (the paper's).
-        let norm = if cfg.ppo.value_norm { st.value_norm.scale() } else { ValueScale::IDENTITY };
+        let scale = |n: &ValueNorm| if cfg.ppo.value_norm { n.scale() } else { ValueScale::IDENTITY };
+        let norm = scale(&st.value_norm);
         let mut batch_roll = Rollout::default();
         let (mut adv, mut rets, mut ev) = (Vec::new(), Vec::new(), Vec::new());
         for ep in &episodes {
@@ -398,7 +399,7 @@ pub fn train(
         }
         let lr_factor = cfg.ppo.lr_factor(first);
         st.value_norm.push(&rets);
-        let value_norm = if cfg.ppo.value_norm { st.value_norm.scale() } else { ValueScale::IDENTITY };
+        let value_norm = scale(&st.value_norm);
         let batch = Batch { rollout: &batch_roll, advantages: &adv, returns: &rets, value_norm };
         let stats: UpdateStats = learner.install(|| {
             update(
