@@ -24,7 +24,7 @@ pub mod upper;
 pub use hdm::Hdm;
 pub use hlc::{HlcConfig, HlcController, HlcParams};
 pub use kind::ControllerKind;
-pub use mpc::{Courtesy, ExitConfig, MpcController, MpcSettings, MpcVariant};
+pub use mpc::{ClaimOpening, Courtesy, ExitConfig, MpcController, MpcSettings, MpcVariant};
 pub use predictor::{cav_slots, scenes, surrounding_hvs, ConstantVelocity, Scene, Trajectory, TrajectoryPredictor};
 pub use upper::{BiLevelController, CellWeights, FixedWeights, UpperConfig, WeightPolicy};
 pub use weave_sim::{Command, Controller, WorldView};

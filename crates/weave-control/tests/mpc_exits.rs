@@ -121,12 +121,17 @@ fn a_cav_seeks_only_from_the_urgency_set_as_its_start() {
     assert!(changed_at.is_some_and(|x| x > 215.0), "the CAV changed at {changed_at:?}");
     assert_eq!(sim.counters().misses, 0);
     assert_eq!(sim.counters().collisions, 0, "{:?}", sim.collision_events());
-    // The default seeks from the start (the CAV is in the zone with u = 0).
+    // The default seeks from the start (the CAV is in the zone with u = 0) wherever a gap is
+    // within reach: beside a CAV platoon, whose CAVs open on request. (Beside the human platoon
+    // above, whose drivers never yield, nothing is within reach before x = 215 m.)
+    let mut s = empty(40.0);
+    s.vehicles = (0..8).map(|k| veh(1, -60.0 + 21.0 * k as f64, 22.0, "cav", "mainline")).collect();
+    s.vehicles.push(veh(0, 15.0, 22.0, "cav", "mainline"));
     let mut mpc = controller(MpcVariant::Weave);
     let mut first = None;
-    run(platoon_scenario(), 1, &mut mpc, |sim, mpc| {
+    run(s, 3, &mut mpc, |sim, mpc| {
         if first.is_none() && mpc.statistics().seeking_steps > 0 {
-            first = sim.vehicles().iter().find(|v| v.kind == VehicleKind::Cav).map(|v| v.state.x);
+            first = sim.vehicles().iter().find(|v| v.id == 8).map(|v| v.state.x);
         }
     });
     assert!(first.is_some_and(|x| x < 100.0), "the default started seeking at {first:?}");
@@ -297,8 +302,15 @@ fn settings_name_the_bad_field_and_variants_parse() {
     s.exits.seek_min_urgency = 1.0;
     assert_eq!(s.validate().unwrap_err().field, "exits.seek_min_urgency");
     let mut s = MpcSettings::default();
+    s.exits.seek_ahead_per_change_m = -1.0;
+    assert_eq!(s.validate().unwrap_err().field, "exits.seek_ahead_per_change_m");
+    let mut s = MpcSettings::default();
     s.weights.exit_y = f64::NAN;
     assert_eq!(s.validate().unwrap_err().field, "weights.exit_y");
+    let e: MpcSettings = toml::from_str("[exits]\nclaim_opening = \"speed-target\"\n").unwrap();
+    assert_eq!(e.exits.claim_opening, weave_control::ClaimOpening::SpeedTarget);
+    let err = toml::from_str::<MpcSettings>("[exits]\nclaim_opening = \"shove\"\n").unwrap_err().to_string();
+    assert!(err.contains("shove") && err.contains("virtual-leader"), "{err}");
     let mut s = MpcSettings::default();
     s.structured.eps = -1.0;
     assert_eq!(s.validate().unwrap_err().to_string(), "structured.eps: must be positive and finite");

@@ -22,20 +22,27 @@
 //! law: u = clamp(1 - d / (n D), 0, 1). It multiplies the exit-y weight by (1 + k_y u) and shrinks
 //! the time gaps of a change by (1 - s u): near the end a CAV accepts a shorter gap, as people do.
 //!
-//! **Gap seeking.** A CAV that must change lanes (from `seek_ahead_m` before the zone on) looks
-//! at every gap on the target lane within the sensing range, not only the nearest pair. The
-//! window of a gap is x_lo = x_F + l_f,F + l_r + d_0 + tau_f v_F and
-//! x_hi = x_L - l_r,L - l_f - d_0 - tau_l v_L (the circle geometry of the QP's constraints). An
-//! open gap (x_lo <= x_hi) has its target x* at the nearest point of the window; a closed one
-//! has x* = x_hi and must be opened by its follower. The time to reach x* with a relative speed of
-//! at most dv(u) (interpolated in `seek_dv_mps` from dv_0 at u = 0 to dv_1 at u = 1, never above
-//! the speed limit; optionally dv_0 is capped at r v_g, `seek_dv_speed_share`) and a relative
-//! acceleration `seek_accel` is T_a; the time to open a closed gap by `open_dv_mps` is T_o
-//! (doubled when F is a human driver, who may not yield). A gap is reachable when the CAV's own
-//! leader leaves room there and the change can end before the zone does (less 150 m per further
-//! change); the cheapest max(T_a, T_o) wins. The keep plan then tracks the target speed
-//! v_g + clamp(k_p (x* - x), -dv, dv), and the CAV signals its request (HVs who yield open
-//! the gap as they do for each other).
+//! **Gap seeking.** A CAV that must change lanes (from `seek_ahead_m` before the zone on, and
+//! `seek_ahead_per_change_m` farther upstream per further change after the next) looks at every
+//! gap on the target lane within the sensing range, not only the nearest pair. The window of a
+//! gap is x_lo = x_F + l_f,F + l_r + d_0 + tau_f v_F and x_hi = x_L - l_r,L - l_f - d_0 - tau_l v_L
+//! (the circle geometry of the QP's constraints). An open gap (x_lo <= x_hi) has its target x*
+//! at the nearest point of the window; a closed one has x* = x_hi and must be opened by its
+//! follower. A CAV follower opens on request once the CAV is alongside it. A human follower
+//! opens only by its own yielding rule (`human_opens_by_yield_rule`): it follows a signalling
+//! vehicle ahead of it on the next lane when that needs no braking harder than `yield_decel`,
+//! so the CAV must first be the bumper gap g_y ahead of it at which that braking suffices; a
+//! window whose leader leaves no such room never opens. The time to reach x* with a relative
+//! speed of at most dv(u) (interpolated in `seek_dv_mps` from dv_0 at u = 0 to dv_1 at u = 1,
+//! never above the speed limit; optionally dv_0 is capped at r v_g, `seek_dv_speed_share`) and
+//! a relative acceleration `seek_accel` is T_a; the time to open a closed gap by `open_dv_mps`
+//! is T_o (doubled when F is a human driver). A gap is reachable when the CAV's own leader
+//! leaves room there and the change can end before the zone does (less 150 m per further
+//! change); where dv(u) is too slow for that, the least cap up to dv_1 that makes it is used
+//! (`seek_cap_to_deadline`: urgency raises the cap on the way anyway). The cheapest
+//! max(T_a, T_o) wins. The keep plan then tracks the target speed
+//! v_x + clamp(k_p (x* - x), -dv, dv), v_x the speed of the window end that x* is pinned to (the
+//! follower's behind the window, the gap's v_g otherwise), and the CAV signals its request.
 //!
 //! **Claims.** Seekers choose in order of urgency (then position, then id); a gap, named by its
 //! lane and the ids of F and L, goes to at most one CAV per step. A CAV whose change QP would
@@ -49,11 +56,14 @@
 //! ahead of it, ahead of the partner when the partner drops behind it (`SwapSide`).
 //!
 //! **Gap opening (V2V).** The follower F of a claimed gap, when it is a CAV keeping its lane and
-//! the claimant is no more than a car length behind it, lowers its target speed to
+//! the claimant is no more than a car length behind it, gets the claimant R as a virtual leader
+//! of its keep QP (`claim_opening = virtual-leader`, [`VirtualLeader`]): its leader row asks for
+//! the room R's change needs, and the room missing now is granted as after a cut-in, so F drops
+//! back at no more than the headway relief's deceleration. It also lowers its target speed to
 //! v_R + clamp(k_o (s - tau_f v_F), -`open_dv_mps`, 0), where s is the circle clearance from F to
-//! the claimant R and v_R the claimant's speed, while s < tau_f v_F + `OPEN_BUFFER_M`: it drops
-//! back gently until the claimant fits, then holds the distance. Its
-//! QP still keeps every safety constraint.
+//! R, while s < tau_f v_F + `OPEN_BUFFER_M` (with `speed-target`, as before 2026-12-24, that is
+//! all it does, and the speed term is often too weak to open the gap). Its QP still keeps every
+//! safety constraint.
 //!
 //! **Courtesy toward human drivers.** A human driver who signals a change gets one helper: the
 //! vehicle right behind it on the lane it asks for, if that is a CAV that keeps its lane and is
@@ -77,7 +87,7 @@ use weave_sim::driver::follow_accel;
 use weave_sim::{Vehicle, VehicleKind, WorldView};
 
 use super::controller::{stopping_decel, STOPPING_GUARD_DECEL};
-use super::settings::{Courtesy, ExitConfig, MpcSettings};
+use super::settings::{ClaimOpening, Courtesy, ExitConfig, MpcSettings};
 
 /// A gap: target lane, id of its follower and of its leader (`NO_ID` when absent).
 pub(crate) type GapKey = (u8, u32, u32);
@@ -170,9 +180,11 @@ fn travel_time(d: f64, cap: f64, a: f64) -> f64 {
 #[derive(Clone, Copy, Debug)]
 struct Candidate {
     key: GapKey,
-    /// Target position x* [m] and speed of the gap v_g [m/s].
+    /// Target position x* [m].
     x_target: f64,
-    v_gap: f64,
+    /// Speed at which x* moves: the follower's when x* is at the window's rear end, else the
+    /// gap's speed v_g [m/s].
+    v_track: f64,
     /// Largest speed difference to the gap while seeking it [m/s].
     dv: f64,
     /// Estimated time until the CAV can change into it [s] (infinite: unreachable).
@@ -258,6 +270,7 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
     let n = road.lanes_to_go(me.lane, me.destination);
     let deadline = road.weaving_end - f64::from(n.saturating_sub(1)) * FURTHER_CHANGE_M;
     let own_leader = view.leader(slot, me.lane).map(|l| &view.vehicles[l]);
+    let yielding = &view.drivers.weaving;
 
     // The occupants of lane t around the CAV, rear to front, one beyond the range at each end
     // (None at the end of the lane).
@@ -278,11 +291,29 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
         let x_hi = l.map_or(f64::INFINITY, |l| l.state.x - l.dims.bicycle.lr - lf - d0 - tau_l * l.state.speed);
         // A gap without a leader is free road: its speed is the speed limit.
         let v_gap = l.map_or(road.speed_limit, |v| v.state.speed);
-        let dv = seek_dv(cfg, u, v_gap);
         // A follower that the CAV is alongside of (or ahead of) can drop back and open the
-        // window behind the CAV; one it is behind cannot.
-        let follower_opens = f.is_some_and(|f| x >= f.state.x - f.dims.length);
-        let x_lo_eff = if follower_opens { x_lo.min(x) } else { x_lo };
+        // window behind the CAV; one it is behind cannot. A CAV follower opens on request
+        // (gap opening, below). A human driver opens only by its own yielding rule
+        // (`weave_sim::driver`): it follows a signalling vehicle ahead on the next lane when that
+        // needs no braking harder than `yield_decel`, so the CAV must first be ahead of it by the
+        // bumper gap g_y at which that braking suffices ([`human_accepted_gap`]).
+        let opens_from = f.and_then(|f| match f.kind {
+            VehicleKind::Cav => Some(f.state.x - f.dims.length),
+            VehicleKind::Hv | VehicleKind::Scripted if !cfg.human_opens_by_yield_rule => {
+                Some(f.state.x - f.dims.length)
+            }
+            VehicleKind::Hv if yielding.yield_share > 0.0 => {
+                let g_y = human_accepted_gap(f, v_gap, yielding.yield_decel);
+                Some(f.state.x + 0.5 * (f.dims.length + me.dims.length) + g_y)
+            }
+            // A human driver who never yields, or a scripted vehicle, opens nothing.
+            VehicleKind::Hv | VehicleKind::Scripted => None,
+        });
+        let x_lo_eff = match opens_from {
+            Some(x_o) if x >= x_o => x_lo.min(x),
+            Some(x_o) if cfg.human_opens_by_yield_rule && f.is_some_and(|f| f.kind == VehicleKind::Hv) => x_lo.min(x_o),
+            _ => x_lo,
+        };
         let (x_target, closed_by) = if x_lo_eff <= x_hi {
             // Inside the window the CAV stays where it is; outside, it aims a little inside.
             let m = (0.5 * (x_hi - x_lo_eff)).min(2.0);
@@ -291,55 +322,90 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
         } else {
             (x_hi, x_lo - x_hi)
         };
-        let delta = x_target - x;
-        let cap = if delta > 0.0 { dv.min(road.speed_limit - v_gap) } else { dv.min(v_gap) };
-        let t_align = if delta.abs() < 0.5 {
-            0.0
-        } else if cap <= 0.1 {
-            f64::INFINITY
-        } else {
-            travel_time(delta.abs(), cap, cfg.seek_accel)
+        // The target moves with the end of the window it is pinned to: behind the window, at
+        // its follower's speed (a driver beside the CAV may drive faster than the gap's leader,
+        // and a CAV lining up at the leader's pace then never gets ahead of it); otherwise at
+        // the gap's speed.
+        let v_track = match f {
+            Some(f) if x < x_lo_eff && x_lo_eff <= x_hi => f.state.speed,
+            _ => v_gap,
         };
+        let delta = x_target - x;
+        let human = f.is_some_and(|f| f.kind == VehicleKind::Hv);
         let t_open = if closed_by == 0.0 {
             0.0
-        } else if cfg.open_dv_mps <= 0.0 {
+        } else if cfg.open_dv_mps <= 0.0 || (cfg.human_opens_by_yield_rule && human && x_lo_eff > x_hi) {
+            // A human driver does not yield where the CAV cannot be far enough ahead of it.
             f64::INFINITY
         } else {
-            let human = f.is_some_and(|f| f.kind == VehicleKind::Hv);
             closed_by / cfg.open_dv_mps * if human { 2.0 } else { 1.0 }
         };
-        let mut cost = t_align.max(t_open);
-        // In a queue a gap behind comes only as fast as its lane crawls up: a seeker waiting for
-        // it stands still and blocks its own lane (a standing weave, docs/mpc.md). Beyond
-        // `queue_wait_s` such a gap is out of reach; the seeker moves on with its lane and takes
-        // what opens beside it.
-        if delta < 0.0 && v_gap < QUEUE_SPEED_MPS && cost > cfg.queue_wait_s {
-            cost = f64::INFINITY;
-        }
-        let x_then = x_target + v_gap * cost;
-        // A CAV already in an open window changes at about its own speed (the window's leader
-        // may be driving away, or absent: free road), not at the gap's: at the gap's speed a slow
-        // CAV near the zone end would count the open road beside it as unreachable.
-        let v_change = if cost == 0.0 && cfg.change_at_own_speed {
-            v_gap.min(me.state.speed.max(CHANGE_MIN_SPEED_MPS))
-        } else {
-            v_gap
-        };
-        if x_then + v_change * CHANGE_TIME_S > deadline {
-            cost = f64::INFINITY;
-        }
-        if let Some(ol) = own_leader {
-            // Moving up to a gap ahead needs room behind the own leader when it gets there.
-            let room = ol.state.x + ol.state.speed * cost - ol.dims.bicycle.lr - lf - d0 - tau_l * v_gap;
-            if delta > 0.0 && x_then > room {
-                cost = f64::INFINITY;
+        // The time until the CAV can change into the gap when it lines up with a relative speed
+        // of at most `dv`, infinite where the gap is out of reach.
+        let rate = |dv: f64| {
+            let cap = if delta > 0.0 { dv.min(road.speed_limit - v_track) } else { dv.min(v_track) };
+            let t_align = if delta.abs() < 0.5 {
+                0.0
+            } else if cap <= 0.1 {
+                f64::INFINITY
+            } else {
+                travel_time(delta.abs(), cap, cfg.seek_accel)
+            };
+            let cost = t_align.max(t_open);
+            // In a queue a gap behind comes only as fast as its lane crawls up: a seeker waiting
+            // for it stands still and blocks its own lane (a standing weave, docs/mpc.md). Beyond
+            // `queue_wait_s` such a gap is out of reach; the seeker moves on with its lane and
+            // takes what opens beside it.
+            if delta < 0.0 && v_gap < QUEUE_SPEED_MPS && cost > cfg.queue_wait_s {
+                return f64::INFINITY;
             }
+            let x_then = x_target + v_track * cost;
+            // A CAV already in an open window changes at about its own speed (the window's
+            // leader may be driving away, or absent: free road), not at the gap's: at the gap's
+            // speed a slow CAV near the zone end would count the open road beside it as
+            // unreachable.
+            let v_change = if cost == 0.0 && cfg.change_at_own_speed {
+                v_gap.min(me.state.speed.max(CHANGE_MIN_SPEED_MPS))
+            } else {
+                v_gap
+            };
+            if x_then + v_change * CHANGE_TIME_S > deadline {
+                return f64::INFINITY;
+            }
+            if let Some(ol) = own_leader {
+                // Moving up to a gap ahead needs room behind the own leader when it gets there.
+                let room = ol.state.x + ol.state.speed * cost - ol.dims.bicycle.lr - lf - d0 - tau_l * v_gap;
+                if delta > 0.0 && x_then > room {
+                    return f64::INFINITY;
+                }
+            }
+            cost
+        };
+        // The line-up speed cap grows with urgency (`seek_dv_mps`). A gap that the cap of now
+        // cannot reach before the deadline may still be reached with the cap that urgency will
+        // bring: then the CAV lines up with the least cap up to dv_1 that makes it, found by
+        // bisection (rather than counting the gap out and waiting beside one that never opens).
+        let mut dv = seek_dv(cfg, u, v_gap);
+        let mut cost = rate(dv);
+        let dv_1 = seek_dv(cfg, 1.0, v_gap);
+        if cfg.seek_cap_to_deadline && cost.is_infinite() && dv_1 > dv && rate(dv_1).is_finite() {
+            let (mut lo, mut hi) = (dv, dv_1);
+            while hi - lo > 0.05 {
+                let mid = 0.5 * (lo + hi);
+                if rate(mid).is_finite() {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            dv = hi;
+            cost = rate(hi);
         }
         let id = |v: Option<&Vehicle>| v.map_or(NO_ID, |v| v.id);
         out.push(Candidate {
             key: (t, id(f), id(l)),
             x_target,
-            v_gap,
+            v_track,
             dv,
             cost,
             x_follower: f.map_or(f64::NEG_INFINITY, |f| f.state.x),
@@ -426,7 +492,9 @@ pub(crate) fn plan_exits(
         let Some(t) = toward_destination(view, me) else { continue };
         // From `seek_ahead_m` before the zone on (for the ramp border too: lining up on the ramp
         // keeps the zone entry clear; docs/mpc.md has the trials).
-        let near = me.state.x >= -cfg.seek_ahead_m && plans[k].urgency >= cfg.seek_min_urgency;
+        let further = f64::from(road.lanes_to_go(me.lane, me.destination).saturating_sub(1));
+        let ahead = cfg.seek_ahead_m + further * cfg.seek_ahead_per_change_m;
+        let near = me.state.x >= -ahead && plans[k].urgency >= cfg.seek_min_urgency;
         if !changing && near && me.state.x < road.weaving_end && t < road.lanes {
             seekers.push((k, t));
         }
@@ -499,7 +567,7 @@ pub(crate) fn plan_exits(
         claims.insert(me.id, c.key);
         claimant_of.push((me.id, slot, c.key));
         let delta = c.x_target - me.state.x;
-        let v = (c.v_gap + (cfg.seek_gain * delta).clamp(-c.dv, c.dv)).clamp(0.0, road.speed_limit);
+        let v = (c.v_track + (cfg.seek_gain * delta).clamp(-c.dv, c.dv)).clamp(0.0, road.speed_limit);
         let p = &mut plans[k];
         p.seeking = true;
         p.keep_speed = Some(v);
@@ -526,13 +594,13 @@ pub(crate) fn plan_exits(
 
     // Gap opening: the follower of a claimed gap, and the helper of a signalling human driver.
     let d0 = clearance(s);
-    let open = |plans: &mut Vec<ExitPlan>, k: usize, requester: &Vehicle, u_req: f64| {
+    let open = |plans: &mut Vec<ExitPlan>, k: usize, requester: &Vehicle, u_req: f64| -> bool {
         let slot = cavs[k];
         let f = &view.vehicles[slot];
         // A CAV changing lanes, or ahead of the requester by more than a car length, does not
         // yield; without a leader there is room ahead already.
         if plans[k].seeking || f.target_lane.is_some() || requester.state.x < f.state.x - f.dims.length {
-            return;
+            return false;
         }
         let k_tau = time_gap_factor(cfg, u_req);
         // Room behind the requester: the clearance from F's front circle to its rear circle.
@@ -562,6 +630,7 @@ pub(crate) fn plan_exits(
             p.keep_speed = Some(p.keep_speed.map_or(v, |w| w.min(v)));
             p.yielding = true;
         }
+        true
     };
     for &(_, r_slot, (t, f_id, _)) in &claimant_of {
         let Some(&k) = position.get(&f_id) else { continue };
@@ -571,7 +640,15 @@ pub(crate) fn plan_exits(
         }
         let r = &view.vehicles[r_slot];
         let u_r = urgency(view, r, cfg);
-        open(&mut plans, k, r, u_r);
+        if open(&mut plans, k, r, u_r) && cfg.claim_opening == ClaimOpening::VirtualLeader {
+            // The claimant as a virtual leader of the follower's keep QP, with the room its
+            // change asks behind it: a lower target speed alone is too weak against the effort
+            // and exit terms to open a gap (docs/mpc.md, "Gap opening").
+            let room = time_gap_factor(cfg, u_r) * s.config.time_gap_follower * f.state.speed;
+            let p = &mut plans[k];
+            p.virtual_leader = Some(VirtualLeader { slot: r_slot, room_m: room });
+            p.yielding = true;
+        }
     }
     for &(k, r_slot) in &helped {
         // The room the driver's own acceptance asks for (`open_to_human_acceptance`), at least
@@ -594,6 +671,126 @@ pub(crate) fn plan_exits(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use weave_sim::spec::InitialVehicleSpec;
+    use weave_sim::{ScenarioSpec, Simulation};
+
+    /// The default road with only `vehicles` (lane, x, speed, kind, destination) at t = 0.
+    fn scene(vehicles: &[(u8, f64, f64, &str, &str)]) -> Simulation {
+        let mut spec = ScenarioSpec::basel();
+        spec.demand = None;
+        spec.warmup_s = 0.0;
+        spec.duration_s = 10.0;
+        spec.vehicles = vehicles
+            .iter()
+            .map(|&(lane, x_m, speed_mps, kind, dest)| InitialVehicleSpec {
+                lane,
+                x_m,
+                speed_mps,
+                kind: kind.into(),
+                destination: dest.into(),
+            })
+            .collect();
+        Simulation::new(spec, 1).expect("valid scene")
+    }
+
+    /// The exit plan and the claim of the one CAV of `sim` under `exits`.
+    fn plan_of_the_cav(sim: &Simulation, exits: ExitConfig) -> (ExitPlan, Option<GapKey>) {
+        let view = sim.view();
+        let cavs: Vec<usize> =
+            (0..view.vehicles.len()).filter(|&k| view.vehicles[k].kind == VehicleKind::Cav).collect();
+        assert_eq!(cavs.len(), 1);
+        let s = MpcSettings { exits, ..MpcSettings::default() };
+        let o = plan_exits(&view, &cavs, &s, &BTreeMap::new(), |_| 1.0);
+        let id = view.vehicles[cavs[0]].id;
+        (o.plans[0], o.claims.get(&id).copied())
+    }
+
+    /// A CAV on the auxiliary lane beside a human driver F 14 m behind it and a human driver L
+    /// 20 m ahead on lane 1 (all at 25 m/s): the window between them is about a metre short of
+    /// the CAV's safe distances, and F would have to brake harder than `yield_decel` to follow
+    /// the CAV, so F never opens it. Behind F, 50 m of open gap to the driver F2.
+    fn beside_a_driver_who_will_not_yield() -> Simulation {
+        scene(&[
+            (1, 50.0, 25.0, "hv", "mainline"),
+            (1, 100.0, 25.0, "hv", "mainline"),
+            (1, 134.0, 25.0, "hv", "mainline"),
+            (0, 114.0, 25.0, "cav", "mainline"),
+        ])
+    }
+
+    /// Judged by the drivers' own yielding rule, the short window beside the CAV is out of reach
+    /// and the CAV claims the open gap behind F, lining up with the line-up cap that reaches it
+    /// before the zone ends. Rated as before, it claims the short window (which F never opens);
+    /// without the cap to the deadline, the gap behind is out of reach and it claims nothing.
+    #[test]
+    fn a_seeker_rates_a_human_follower_by_the_drivers_yielding_rule() {
+        let sim = beside_a_driver_who_will_not_yield();
+        let (f2, f, l) = (0, 1, 2);
+        let cfg = ExitConfig::default();
+        let (plan, claim) = plan_of_the_cav(&sim, cfg);
+        assert_eq!(claim, Some((1, f2, f)), "{plan:?}");
+        assert!(plan.seeking && plan.keep_speed.unwrap() < 25.0 - 1.0, "it drops back faster than dv_0: {plan:?}");
+        let (_, claim) = plan_of_the_cav(&sim, ExitConfig { human_opens_by_yield_rule: false, ..cfg });
+        assert_eq!(claim, Some((1, f, l)));
+        let (plan, claim) = plan_of_the_cav(&sim, ExitConfig { seek_cap_to_deadline: false, ..cfg });
+        assert_eq!(claim, None, "{plan:?}");
+        assert!(!plan.seeking);
+    }
+
+    /// A CAV at 24 m/s behind the window of a gap on lane 1 whose follower F (a human driver 5 m
+    /// behind it) drives at 26 m/s and whose leader L at 24 m/s: the window's rear end moves at
+    /// F's speed, so the CAV lines up faster than F. (Tracking the leader's speed, it would ask
+    /// for 25 m/s and never get ahead of F.)
+    #[test]
+    fn a_seeker_tracks_the_end_of_the_window_it_lines_up_with() {
+        let sim = scene(&[
+            (1, 95.0, 26.0, "hv", "mainline"),
+            (1, 160.0, 24.0, "hv", "mainline"),
+            (0, 100.0, 24.0, "cav", "mainline"),
+        ]);
+        let (plan, claim) = plan_of_the_cav(&sim, ExitConfig::default());
+        assert_eq!(claim, Some((1, 0, 1)), "{plan:?}");
+        let v = plan.keep_speed.unwrap();
+        assert!(v > 26.0, "line-up speed {v:.2} m/s, not above the follower's 26 m/s");
+    }
+
+    /// A CAV R on the auxiliary lane alongside a CAV F on lane 1 whose leader L is 20 m ahead
+    /// (too short a window): R claims the gap, and F opens it with R as a virtual leader of its
+    /// keep QP (`claim_opening = virtual-leader`) or, as before, only with a lower target speed.
+    #[test]
+    fn the_follower_of_a_claimed_gap_takes_the_claimant_as_a_virtual_leader() {
+        let sim = scene(&[
+            (1, 100.0, 25.0, "cav", "mainline"),
+            (1, 120.0, 25.0, "cav", "mainline"),
+            (0, 101.0, 25.0, "cav", "mainline"),
+        ]);
+        let view = sim.view();
+        let cavs = [0, 1, 2];
+        for opening in [ClaimOpening::VirtualLeader, ClaimOpening::SpeedTarget] {
+            let mut s = MpcSettings::default();
+            s.exits.claim_opening = opening;
+            let o = plan_exits(&view, &cavs, &s, &BTreeMap::new(), |_| 1.0);
+            assert_eq!(o.claims.get(&2), Some(&(1, 0, 1)), "{opening:?}");
+            let f = o.plans[0];
+            assert!(f.yielding && f.keep_speed.is_some_and(|v| v < 25.0), "{opening:?}: {f:?}");
+            let vl = f.virtual_leader.map(|vl| vl.slot);
+            let want = (opening == ClaimOpening::VirtualLeader).then_some(2);
+            assert_eq!(vl, want, "{opening:?}: {f:?}");
+        }
+    }
+
+    /// A CAV on lane 2 bound for the off-ramp (two changes) seeks from 300 m before the zone,
+    /// 150 m farther upstream than a CAV with one change; with `seek_ahead_per_change_m = 0` it
+    /// does not seek there yet.
+    #[test]
+    fn a_cav_with_two_changes_to_make_seeks_farther_upstream() {
+        let sim = scene(&[(2, -250.0, 25.0, "cav", "offramp")]);
+        let cfg = ExitConfig::default();
+        assert!(plan_of_the_cav(&sim, cfg).0.seeking);
+        assert!(!plan_of_the_cav(&sim, ExitConfig { seek_ahead_per_change_m: 0.0, ..cfg }).0.seeking);
+        let sim = scene(&[(1, -250.0, 25.0, "cav", "offramp")]);
+        assert!(!plan_of_the_cav(&sim, cfg).0.seeking, "one change: from 150 m before the zone");
+    }
 
     /// The line-up speed cap: without the speed share, dv_0 at urgency 0 and dv_1 at urgency 1
     /// whatever the gap's speed; with the speed share r, a slow gap caps the urgency-0 end at

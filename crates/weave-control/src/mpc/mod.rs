@@ -24,5 +24,5 @@ pub mod stats;
 pub use controller::MpcController;
 pub use exits::{ExitPlan, VirtualLeader};
 pub use neighbours::NEIGHBOUR_SLOTS;
-pub use settings::{Courtesy, ExitConfig, MpcSettings, MpcVariant};
+pub use settings::{ClaimOpening, Courtesy, ExitConfig, MpcSettings, MpcVariant};
 pub use stats::MpcStats;

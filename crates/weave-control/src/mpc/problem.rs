@@ -101,6 +101,7 @@ fn virtual_leader(
     me: &Vehicle,
     vl: VirtualLeader,
     hv: &BTreeMap<usize, Trajectory>,
+    plan: Option<&[[f64; 4]]>,
     cfg: &weave_mpc::formulation::MpcConfig,
     hold_standing: bool,
 ) -> Neighbour {
@@ -111,7 +112,7 @@ fn virtual_leader(
     let extra = (vl.room_m - gap_term).max(0.0);
     let s0 = (r.state.x - r.dims.bicycle.lr) - (me.state.x + me.dims.bicycle.lf);
     let deficit = (d0 + gap_term + extra - s0).max(0.0);
-    let mut traj = trajectory(view, vl.slot, hv, None, cfg.horizon, hold_standing);
+    let mut traj = trajectory(view, vl.slot, hv, plan, cfg.horizon, hold_standing);
     for (k, q) in traj.iter_mut().enumerate() {
         q[0] += relief(deficit, cfg.dt * (k + 1) as f64) - extra;
         q[1] = y;
@@ -192,7 +193,8 @@ pub(crate) fn lane_options<'p>(
         if let (Some(vl), false) = (exit.virtual_leader, changing) {
             // A free slot (an absent neighbour), else the last of the extra slots.
             let free = (0..NEIGHBOUR_SLOTS).find(|&k| slots.get(k).is_none_or(|s| s.0.is_none()));
-            out[free.unwrap_or(NEIGHBOUR_SLOTS - 1)] = virtual_leader(view, me, vl, hv, &cfg, hold_standing);
+            let plan = plan_of(view.vehicles[vl.slot].id);
+            out[free.unwrap_or(NEIGHBOUR_SLOTS - 1)] = virtual_leader(view, me, vl, hv, plan, &cfg, hold_standing);
         }
         out
     };

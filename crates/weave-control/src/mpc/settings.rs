@@ -66,6 +66,20 @@ pub enum Courtesy {
     OutOfRoom,
 }
 
+/// How the follower of a gap that another CAV claims opens it (`exits.claim_opening`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClaimOpening {
+    /// The claimant becomes a virtual leader of the follower's keep QP (the default): the
+    /// follower drops back at the headway relief's deceleration until the claimant's change
+    /// has the room its follower row asks for.
+    #[default]
+    VirtualLeader,
+    /// Only a lower target speed of the follower's keep plan (`open_gain`, `open_dv_mps`), as
+    /// before 2026-12-24: the speed term alone often fails to open the gap.
+    SpeedTarget,
+}
+
 /// Exit behaviour of the `weave` variant (`mpc::exits`), with its defaults.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -81,6 +95,11 @@ pub struct ExitConfig {
     /// A CAV that must cross the ramp border starts seeking a gap this far before the weaving
     /// zone [m] (150).
     pub seek_ahead_m: f64,
+    /// A CAV with further lane changes to make after the next one starts seeking this much
+    /// farther upstream per further change [m] (150, the road kept free per further change; 0:
+    /// every CAV from `seek_ahead_m` on, as before 2026-12-24). A CAV on lane 2 bound for the
+    /// off-ramp then makes its first change upstream of the zone, where nobody weaves yet.
+    pub seek_ahead_per_change_m: f64,
     /// Urgency from which on a CAV seeks a gap [-] (0: from `seek_ahead_m` before the zone on).
     /// Below it the CAV drives at its own lane's pace and changes only into a gap that comes by.
     pub seek_min_urgency: f64,
@@ -134,6 +153,19 @@ pub struct ExitConfig {
     /// wait longer stands and blocks its own lane, so it counts the gap as out of reach [s] (10;
     /// infinite: no limit, as before).
     pub queue_wait_s: f64,
+    /// How a CAV opens a gap that another CAV claims (`virtual-leader`, the default, or
+    /// `speed-target`; docs/mpc.md, "Gap opening").
+    pub claim_opening: ClaimOpening,
+    /// A seeker rates a gap whose follower is a human driver by that driver's yielding rule: it
+    /// opens only once the CAV is ahead of it by the gap at which following the CAV needs no
+    /// braking harder than `yield_decel`, and not at all where its leader leaves no such room
+    /// (true). Without it every human follower counts as opening at half a CAV's pace, and a
+    /// seeker can wait beside a gap that never opens.
+    pub human_opens_by_yield_rule: bool,
+    /// A gap that the line-up speed cap of the seeker's urgency cannot reach before the zone's
+    /// deadline is lined up with the least cap up to dv_1 that reaches it (true). Without it
+    /// such a gap counts as out of reach, although the cap grows with urgency on the way.
+    pub seek_cap_to_deadline: bool,
 }
 
 impl Default for ExitConfig {
@@ -143,6 +175,7 @@ impl Default for ExitConfig {
             exit_y_gain: 8.0,
             time_gap_shrink: 0.5,
             seek_ahead_m: 150.0,
+            seek_ahead_per_change_m: 150.0,
             seek_min_urgency: 0.0,
             seek_gain: 0.4,
             seek_dv_mps: [1.0, 5.0],
@@ -158,6 +191,9 @@ impl Default for ExitConfig {
             decide_at_free_speed: true,
             change_at_own_speed: true,
             queue_wait_s: 10.0,
+            claim_opening: ClaimOpening::VirtualLeader,
+            human_opens_by_yield_rule: true,
+            seek_cap_to_deadline: true,
         }
     }
 }
@@ -180,6 +216,7 @@ impl ExitConfig {
         check(nonneg(self.exit_y_gain), "exits.exit_y_gain", "must be non-negative")?;
         check((0.0..=1.0).contains(&self.time_gap_shrink), "exits.time_gap_shrink", "must be in [0, 1]")?;
         check(nonneg(self.seek_ahead_m), "exits.seek_ahead_m", "must be non-negative")?;
+        check(nonneg(self.seek_ahead_per_change_m), "exits.seek_ahead_per_change_m", "must be non-negative")?;
         check((0.0..1.0).contains(&self.seek_min_urgency), "exits.seek_min_urgency", "must be in [0, 1)")?;
         check(pos(self.seek_gain), "exits.seek_gain", "must be positive")?;
         let [lo, hi] = self.seek_dv_mps;
