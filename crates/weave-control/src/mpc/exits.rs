@@ -309,9 +309,10 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
             // A human driver who never yields, or a scripted vehicle, opens nothing.
             VehicleKind::Hv | VehicleKind::Scripted => None,
         });
+        let human = f.is_some_and(|f| f.kind == VehicleKind::Hv);
         let x_lo_eff = match opens_from {
             Some(x_o) if x >= x_o => x_lo.min(x),
-            Some(x_o) if cfg.human_opens_by_yield_rule && f.is_some_and(|f| f.kind == VehicleKind::Hv) => x_lo.min(x_o),
+            Some(x_o) if cfg.human_opens_by_yield_rule && human => x_lo.min(x_o),
             _ => x_lo,
         };
         let (x_target, closed_by) = if x_lo_eff <= x_hi {
@@ -331,7 +332,6 @@ fn candidates(view: &WorldView<'_>, slot: usize, t: u8, u: f64, s: &MpcSettings)
             _ => v_gap,
         };
         let delta = x_target - x;
-        let human = f.is_some_and(|f| f.kind == VehicleKind::Hv);
         let t_open = if closed_by == 0.0 {
             0.0
         } else if cfg.open_dv_mps <= 0.0 || (cfg.human_opens_by_yield_rule && human && x_lo_eff > x_hi) {
