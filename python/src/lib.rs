@@ -304,6 +304,7 @@ fn summarise(py: Python<'_>, file: PathBuf, out: PathBuf, quick: bool, predictor
         jobs: 1,
         progress: false,
         predictor: predictor.into(),
+        report_only: false,
     };
     py.allow_threads(move || weave_experiments::reproduce(&o)).map_err(value_err)?;
     Ok(out.join(&e.name).join("runs.csv").display().to_string())

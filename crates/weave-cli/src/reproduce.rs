@@ -39,6 +39,12 @@ pub struct ReproduceArgs {
     /// them the same, and stop. Without it such folders count as stale and are made again.
     #[arg(long, conflicts_with = "status")]
     pub adopt: bool,
+    /// Make no run: rewrite the report, tables and figures from the runs already in the output
+    /// folder, marking each section and figure drawn from stale runs (made by another build's
+    /// behaviour, settings, predictor or policy), and the experiments with runs missing as not
+    /// yet run.
+    #[arg(long, conflicts_with_all = ["status", "adopt"])]
+    pub report_only: bool,
 }
 
 pub fn run(a: ReproduceArgs) -> Result<()> {
@@ -52,6 +58,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         jobs,
         progress: !a.quiet,
         predictor: a.predictor,
+        report_only: a.report_only,
     };
     if a.adopt {
         let n = weave_experiments::reproduce::adopt(&o)?;

@@ -228,7 +228,7 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
     let mut files = vec![PathBuf::from(&e.name).join("benchmark.csv")];
     for (stem, what) in [("benchmark_speed", Metric::Speed), ("benchmark_exit_flow", Metric::ExitFlow)] {
         let chart = chart_from_csv(&csv_path, what)?;
-        plot::draw(&chart, &dir.join(stem))?;
+        plot::draw(&chart.marked(crate::report::stale_mark(results)), &dir.join(stem))?;
         files.push(PathBuf::from(&e.name).join(format!("{stem}.png")));
         files.push(PathBuf::from(&e.name).join(format!("{stem}.svg")));
     }

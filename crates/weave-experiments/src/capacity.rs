@@ -211,7 +211,7 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
         &["benchmark", "penetration", "status", "capacity", "demand_at_capacity", "discharge", "levels_with_queue"],
         &rows,
     )?;
-    plot::draw(&capacity_chart(&cap_csv)?, &dir.join("capacity"))?;
+    plot::draw(&capacity_chart(&cap_csv)?.marked(crate::report::stale_mark(results)), &dir.join("capacity"))?;
     let mut files: Vec<PathBuf> = ["capacity.csv", "capacity.png", "capacity.svg", "capacity_curves.csv"]
         .iter()
         .map(|f| PathBuf::from(&e.name).join(f))
@@ -220,7 +220,10 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
     // chart cannot be told apart.
     for &p in &e.grid.penetrations {
         let stem = format!("capacity_curves_p{:03.0}", 100.0 * p);
-        plot::draw(&curves_chart(&curves_csv, baseline, p)?, &dir.join(&stem))?;
+        plot::draw(
+            &curves_chart(&curves_csv, baseline, p)?.marked(crate::report::stale_mark(results)),
+            &dir.join(&stem),
+        )?;
         for ext in ["png", "svg"] {
             files.push(PathBuf::from(&e.name).join(format!("{stem}.{ext}")));
         }

@@ -98,7 +98,7 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
         let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
         write_csv(&q_csv, &hdr, &rows)?;
         let q_chart = queuing_chart(&q_csv, p)?;
-        plot::draw(&q_chart, &dir.join(format!("queuing_{tag}")))?;
+        plot::draw(&q_chart.marked(crate::report::stale_mark(results)), &dir.join(format!("queuing_{tag}")))?;
         // Fundamental diagram.
         let mut fd_rows = Vec::new();
         for &(b, q) in &members {
@@ -129,7 +129,7 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
             &fd_rows,
         )?;
         let fd_chart = fundamental_chart(&fd_csv, p)?;
-        plot::draw(&fd_chart, &dir.join(format!("fundamental_{tag}")))?;
+        plot::draw(&fd_chart.marked(crate::report::stale_mark(results)), &dir.join(format!("fundamental_{tag}")))?;
         for stem in [format!("queuing_{tag}"), format!("fundamental_{tag}")] {
             for ext in ["csv", "png", "svg"] {
                 files.push(PathBuf::from(&e.name).join(format!("{stem}.{ext}")));

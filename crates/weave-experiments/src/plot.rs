@@ -46,6 +46,14 @@ pub struct Chart {
     pub from_origin: bool,
 }
 
+impl Chart {
+    /// The chart with `mark` appended to its title (the stale mark of [`crate::report`]).
+    pub fn marked(mut self, mark: &str) -> Self {
+        self.title.push_str(mark);
+        self
+    }
+}
+
 const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),

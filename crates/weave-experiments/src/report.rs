@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::{ExperimentError, Result};
+use crate::runner::RunResult;
 
 /// What one experiment contributed to the report.
 #[derive(Clone, Debug, Default)]
@@ -80,6 +81,40 @@ pub fn cell(x: f64) -> String {
 /// `Debug`).
 pub fn listed<T: std::fmt::Display>(values: &[T]) -> String {
     values.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// What a figure's title adds when some of its runs are stale ([`crate::runner::RunResult::stale`]).
+pub const STALE_MARK: &str = " [stale runs]";
+
+/// [`STALE_MARK`] when any of `results` is stale, else nothing.
+pub fn stale_mark(results: &[RunResult]) -> &'static str {
+    if results.iter().any(|r| r.stale) {
+        STALE_MARK
+    } else {
+        ""
+    }
+}
+
+/// The warning at the head of a section drawn from `results` when some of them are stale: how
+/// many, and the command that makes them again with this build.
+pub fn stale_note(results: &[RunResult], experiment: &str) -> Option<String> {
+    let mut keys: Vec<String> = results.iter().filter(|r| r.stale).map(|r| r.spec.key()).collect();
+    keys.sort();
+    keys.dedup();
+    let mut all: Vec<String> = results.iter().map(|r| r.spec.key()).collect();
+    all.sort();
+    all.dedup();
+    (!keys.is_empty()).then(|| {
+        format!(
+            "> **Stale:** {} of the {} runs of this section were made by another build's simulator \
+             or controller behaviour, or by other settings, predictor or policy than this build's \
+             (their recorded fingerprints differ from this build's). Its tables and figures are \
+             those runs' numbers, not this build's; `weave reproduce --only {experiment}` makes \
+             them again.\n\n",
+            keys.len(),
+            all.len()
+        )
+    })
 }
 
 /// `DIR/README.md` from the sections.

@@ -27,6 +27,9 @@ pub struct ReproduceOptions {
     pub progress: bool,
     /// HV predictor of the MPC runs (`evolve`: the shipped model; `cv`).
     pub predictor: String,
+    /// Make no run: write the report from the runs already made, each experiment whose runs
+    /// are all made as a section (marked where some are stale), the others as not yet run.
+    pub report_only: bool,
 }
 
 /// What a reproduction did.
@@ -103,22 +106,21 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
     let mut made = 0;
     let mut sections: Vec<Option<Section>> = vec![None; every.len()];
     let mut readme = PathBuf::new();
+    let chosen = if o.report_only { Vec::new() } else { chosen };
     for c in &chosen {
         let (_, counts) = runner.run(&runs_of(c))?;
         made += counts.made;
         let i = every.iter().position(|e| e.name == c.name).expect("a chosen experiment is in the folder");
         sections[i] = Some(section(&every[i], &runner, &o.out)?);
         // Every experiment not reached yet joins the report as soon as its runs are all
-        // finished, whether or not it was chosen: one finished by an earlier call (`--only`, or
-        // an earlier session) must not show as not yet run while this call works on another.
-        for (k, e) in every.iter().enumerate() {
-            if sections[k].is_none() && finished(e, &runner) {
-                sections[k] = Some(section(e, &runner, &o.out)?);
-            }
-        }
+        // made, whether or not it was chosen: one finished by an earlier call (`--only`, or
+        // an earlier session) must not show as not yet run while this call works on another;
+        // one made by another build shows with its stale mark until its turn comes.
+        join_made(&every, &mut sections, &runner, &o.out)?;
         readme = write_report(o, &every, &sections)?;
     }
     if chosen.is_empty() {
+        join_made(&every, &mut sections, &runner, &o.out)?;
         readme = write_report(o, &every, &sections)?;
     }
     let sections = every.iter().zip(sections).map(|(e, s)| s.unwrap_or_else(|| not_yet_run(e, o.quick))).collect();
@@ -155,7 +157,7 @@ pub fn status(o: &ReproduceOptions) -> Result<Vec<ExperimentStatus>> {
         .map(|e| {
             if e.kind == ExperimentKind::PredictorAccuracy {
                 // Its one unit of work is the dataset it draws; the evaluation takes seconds.
-                let ready = finished(e, &runner);
+                let ready = made(e, &runner);
                 return Ok(ExperimentStatus {
                     name: e.name.clone(),
                     runs: 1,
@@ -222,13 +224,23 @@ fn costs(o: &ReproduceOptions, runner: &Runner) -> Result<RunCosts> {
     Ok(RunCosts::from_finished(runner, &runs))
 }
 
-/// Whether experiment `e` has everything its tables need: all its runs, or for the predictor
-/// table its dataset.
-fn finished(e: &ExperimentSpec, runner: &Runner) -> bool {
+/// Whether experiment `e` has everything its tables need: all its runs made (finished or
+/// stale), or for the predictor table its dataset.
+fn made(e: &ExperimentSpec, runner: &Runner) -> bool {
     match e.kind {
         ExperimentKind::PredictorAccuracy => crate::predictor_accuracy::dataset_ready(e, &runner.root),
-        _ => runner.all_finished(&runs_of(e)),
+        _ => runner.all_made(&runs_of(e)),
     }
+}
+
+/// The section of every experiment of `every` that has none yet and whose runs are all made.
+fn join_made(every: &[ExperimentSpec], sections: &mut [Option<Section>], runner: &Runner, out: &Path) -> Result<()> {
+    for (k, e) in every.iter().enumerate() {
+        if sections[k].is_none() && made(e, runner) {
+            sections[k] = Some(section(e, runner, out)?);
+        }
+    }
+    Ok(())
 }
 
 /// The lock file of an output folder, held (an advisory lock, released when the process ends,
@@ -251,9 +263,10 @@ fn lock(out: &Path) -> Result<std::fs::File> {
     }
 }
 
-/// The tables and figures of experiment `e`, whose runs are all finished.
+/// The tables and figures of experiment `e`, whose runs are all made; a warning heads it when
+/// some of them are stale.
 fn section(e: &ExperimentSpec, runner: &Runner, out: &Path) -> Result<Section> {
-    let (results, _) = runner.run(&runs_of(e))?;
+    let results = runner.read(&runs_of(e))?;
     let dir = out.join(&e.name);
     std::fs::create_dir_all(&dir).map_err(|x| ExperimentError::io(&dir, x))?;
     let mut section = match e.kind {
@@ -263,6 +276,9 @@ fn section(e: &ExperimentSpec, runner: &Runner, out: &Path) -> Result<Section> {
         ExperimentKind::Sensitivity => crate::sensitivity::write(e, &results, out)?,
         ExperimentKind::PredictorAccuracy => crate::predictor_accuracy::write(e, out)?,
     };
+    if let Some(note) = crate::report::stale_note(&results, &e.name) {
+        section.markdown.insert_str(0, &note);
+    }
     if !results.is_empty() {
         write_runs_csv(&dir.join("runs.csv"), &results)?;
         section.files.push(PathBuf::from(&e.name).join("runs.csv"));

@@ -30,12 +30,16 @@ use crate::setup;
 /// The file of a run folder that records what made the run ([`Runner::fingerprint`]).
 pub const FINGERPRINT: &str = "fingerprint.txt";
 
-/// A finished run: its folder and its metrics as written.
+/// A made run: its folder, its metrics as written, and whether this build would make it again.
 #[derive(Clone, Debug)]
 pub struct RunResult {
     pub spec: RunSpec,
     pub dir: PathBuf,
     pub metrics: Value,
+    /// Made by another build's behaviour, settings, predictor or policy than this one (its
+    /// recorded fingerprint differs from [`Runner::fingerprint`], or it has none): a table
+    /// drawn from it says so ([`crate::report::stale_note`]).
+    pub stale: bool,
 }
 
 impl RunResult {
@@ -209,6 +213,16 @@ impl Runner {
         if let Some((_, e)) = failures.into_iter().next() {
             return Err(e);
         }
+        let results = self.read(runs)?;
+        let mut keys: Vec<String> = runs.iter().map(RunSpec::key).collect();
+        keys.sort();
+        keys.dedup();
+        Ok((results, RunCounts { made: todo.len(), found: keys.len() - todo.len() }))
+    }
+
+    /// Read every run of `runs` as made, finished or stale, without making any (an error names
+    /// the first that has no metrics).
+    pub fn read(&self, runs: &[RunSpec]) -> Result<Vec<RunResult>> {
         let mut results = Vec::with_capacity(runs.len());
         for r in runs {
             let dir = self.run_dir(r);
@@ -216,12 +230,14 @@ impl Runner {
             let text = std::fs::read_to_string(&path).map_err(|e| ExperimentError::io(&path, e))?;
             let metrics =
                 serde_json::from_str(&text).map_err(|e| ExperimentError::Parse { path, why: e.to_string() })?;
-            results.push(RunResult { spec: r.clone(), dir, metrics });
+            results.push(RunResult { spec: r.clone(), dir, metrics, stale: !self.is_finished(r) });
         }
-        let mut keys: Vec<String> = runs.iter().map(RunSpec::key).collect();
-        keys.sort();
-        keys.dedup();
-        Ok((results, RunCounts { made: todo.len(), found: keys.len() - todo.len() }))
+        Ok(results)
+    }
+
+    /// Whether every run of `runs` has been made (finished or stale).
+    pub fn all_made(&self, runs: &[RunSpec]) -> bool {
+        runs.iter().all(|r| self.has_metrics(r))
     }
 
     /// Make `r` unless it is finished (for a caller that spreads runs over other workers, such

@@ -132,7 +132,10 @@ pub fn write(e: &ExperimentSpec, results: &[RunResult], root: &Path) -> Result<S
     write_csv(&csv_path, &["setting", "value", "penetration", "capacity"], &rows)?;
     let mut files = vec![PathBuf::from(&e.name).join("sensitivity.csv")];
     for (kind, stem) in [("cells_per_lane", "sensitivity_cells"), ("upper_period_s", "sensitivity_period")] {
-        plot::draw(&sensitivity_chart(&csv_path, kind, b)?, &dir.join(stem))?;
+        plot::draw(
+            &sensitivity_chart(&csv_path, kind, b)?.marked(crate::report::stale_mark(results)),
+            &dir.join(stem),
+        )?;
         for ext in ["png", "svg"] {
             files.push(PathBuf::from(&e.name).join(format!("{stem}.{ext}")));
         }

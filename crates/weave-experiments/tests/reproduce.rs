@@ -75,6 +75,7 @@ fn tiny(name: &str, only: Option<&str>, jobs: usize) -> (PathBuf, ReproduceOptio
         jobs,
         progress: false,
         predictor: "cv".into(),
+        report_only: false,
     };
     (root, o)
 }
@@ -203,6 +204,29 @@ fn a_tiny_reproduction_writes_every_file_from_its_runs_and_resumes() {
     assert_eq!(second.counts.made, 0);
     assert_eq!(second.counts.found, expected_runs, "{:?}", second.counts);
     assert_eq!(std::fs::read(out.join("benchmark/benchmark.csv")).unwrap(), before);
+
+    // A run whose fingerprint is not this build's is stale: `report_only` makes nothing and marks
+    // the sections drawn from it (the table and the diagrams share it) and their figures; a plain
+    // reproduction makes it again and the marks go.
+    let (rh, runs) = read_csv(&out.join("benchmark/runs.csv")).unwrap();
+    let key = text_column(&rh, &runs, "run")[0].clone();
+    let print = out.join("runs").join(&key).join(weave_experiments::runner::FINGERPRINT);
+    std::fs::write(&print, "made by another build\n").unwrap();
+    let report = ReproduceOptions { report_only: true, ..o.clone() };
+    let marked = reproduce(&report).unwrap();
+    assert_eq!(marked.counts.made, 0);
+    let readme = std::fs::read_to_string(&marked.readme).unwrap();
+    assert_eq!(readme.matches("**Stale:** 1 of the").count(), 2, "{readme}");
+    assert!(readme.contains("--only benchmark"), "{readme}");
+    let svg = std::fs::read_to_string(out.join("benchmark/benchmark_speed.svg")).unwrap();
+    assert!(svg.contains(weave_experiments::report::STALE_MARK.trim()), "the figure's title has no stale mark");
+    assert_eq!(std::fs::read_to_string(&print).unwrap(), "made by another build\n", "report_only made the run");
+    let remade = reproduce(&o).unwrap();
+    assert_eq!(remade.counts.made, 1);
+    let readme = std::fs::read_to_string(&remade.readme).unwrap();
+    assert!(!readme.contains("**Stale:**"), "{readme}");
+    let svg = std::fs::read_to_string(out.join("benchmark/benchmark_speed.svg")).unwrap();
+    assert!(!svg.contains(weave_experiments::report::STALE_MARK.trim()));
     let _ = std::fs::remove_dir_all(&root);
 }
 
