@@ -23,7 +23,8 @@
 //! the time gaps of a change by (1 - s u): near the end a CAV accepts a shorter gap, as people do.
 //!
 //! **Gap seeking.** A CAV that must change lanes (from `seek_ahead_m` before the zone on, and
-//! `seek_ahead_per_change_m` farther upstream per further change after the next) looks at every
+//! `seek_ahead_per_change_m` farther upstream per further change after the next; upstream of the
+//! zone only while it drives at `seek_upstream_min_speed_mps` or faster) looks at every
 //! gap on the target lane within the sensing range, not only the nearest pair. The window of a
 //! gap is x_lo = x_F + l_f,F + l_r + d_0 + tau_f v_F and x_hi = x_L - l_r,L - l_f - d_0 - tau_l v_L
 //! (the circle geometry of the QP's constraints). An open gap (x_lo <= x_hi) has its target x*
@@ -494,7 +495,10 @@ pub(crate) fn plan_exits(
         // keeps the zone entry clear; docs/mpc.md has the trials).
         let further = f64::from(road.lanes_to_go(me.lane, me.destination).saturating_sub(1));
         let ahead = cfg.seek_ahead_m + further * cfg.seek_ahead_per_change_m;
-        let near = me.state.x >= -ahead && plans[k].urgency >= cfg.seek_min_urgency;
+        // Upstream of the zone only while the queue, if any, flows (`seek_upstream_min_speed_mps`):
+        // lining up in a standing queue throttles the zone's entry.
+        let flowing = me.state.x >= 0.0 || me.state.speed >= cfg.seek_upstream_min_speed_mps;
+        let near = me.state.x >= -ahead && flowing && plans[k].urgency >= cfg.seek_min_urgency;
         if !changing && near && me.state.x < road.weaving_end && t < road.lanes {
             seekers.push((k, t));
         }
@@ -790,6 +794,20 @@ mod tests {
         assert!(!plan_of_the_cav(&sim, ExitConfig { seek_ahead_per_change_m: 0.0, ..cfg }).0.seeking);
         let sim = scene(&[(1, -250.0, 25.0, "cav", "offramp")]);
         assert!(!plan_of_the_cav(&sim, cfg).0.seeking, "one change: from 150 m before the zone");
+    }
+
+    /// Upstream of the zone a queued CAV (5 m/s, below `seek_upstream_min_speed_mps`) does not
+    /// seek; at 25 m/s there, or at 5 m/s inside the zone, or with the threshold at 0, it does.
+    #[test]
+    fn a_cav_does_not_seek_upstream_in_a_standing_queue() {
+        let cfg = ExitConfig::default();
+        assert!(cfg.seek_upstream_min_speed_mps > 5.0);
+        let seeks =
+            |x: f64, v: f64, cfg: ExitConfig| plan_of_the_cav(&scene(&[(1, x, v, "cav", "offramp")]), cfg).0.seeking;
+        assert!(!seeks(-100.0, 5.0, cfg), "queued upstream");
+        assert!(seeks(-100.0, 5.0, ExitConfig { seek_upstream_min_speed_mps: 0.0, ..cfg }), "threshold 0");
+        assert!(seeks(-100.0, 25.0, cfg), "flowing upstream");
+        assert!(seeks(20.0, 5.0, cfg), "queued inside the zone");
     }
 
     /// The line-up speed cap: without the speed share, dv_0 at urgency 0 and dv_1 at urgency 1

@@ -100,6 +100,13 @@ pub struct ExitConfig {
     /// every CAV from `seek_ahead_m` on, as before 2026-12-24). A CAV on lane 2 bound for the
     /// off-ramp then makes its first change upstream of the zone, where nobody weaves yet.
     pub seek_ahead_per_change_m: f64,
+    /// Upstream of the zone a CAV seeks only while it drives at least this fast [m/s] (10; 0:
+    /// at any speed, as before 2026-12-24). Slower, it stands in a queue that reaches back past
+    /// the zone's entry, where lining up (dropping back to a gap, crawling beside it) holds up
+    /// everyone behind it on its lane and throttles the entry; it keeps its lane's pace, changes
+    /// only into a gap that comes by, and seeks again once the queue flows or from the zone's
+    /// start on (docs/mpc.md, "Seeking in mixed traffic").
+    pub seek_upstream_min_speed_mps: f64,
     /// Urgency from which on a CAV seeks a gap [-] (0: from `seek_ahead_m` before the zone on).
     /// Below it the CAV drives at its own lane's pace and changes only into a gap that comes by.
     pub seek_min_urgency: f64,
@@ -176,6 +183,7 @@ impl Default for ExitConfig {
             time_gap_shrink: 0.5,
             seek_ahead_m: 150.0,
             seek_ahead_per_change_m: 150.0,
+            seek_upstream_min_speed_mps: 10.0,
             seek_min_urgency: 0.0,
             seek_gain: 0.4,
             seek_dv_mps: [1.0, 5.0],
@@ -217,6 +225,7 @@ impl ExitConfig {
         check((0.0..=1.0).contains(&self.time_gap_shrink), "exits.time_gap_shrink", "must be in [0, 1]")?;
         check(nonneg(self.seek_ahead_m), "exits.seek_ahead_m", "must be non-negative")?;
         check(nonneg(self.seek_ahead_per_change_m), "exits.seek_ahead_per_change_m", "must be non-negative")?;
+        check(nonneg(self.seek_upstream_min_speed_mps), "exits.seek_upstream_min_speed_mps", "must be non-negative")?;
         check((0.0..1.0).contains(&self.seek_min_urgency), "exits.seek_min_urgency", "must be in [0, 1)")?;
         check(pos(self.seek_gain), "exits.seek_gain", "must be positive")?;
         let [lo, hi] = self.seek_dv_mps;
