@@ -295,6 +295,26 @@ impl MpcSettings {
         let c = &self.config;
         check(c.horizon >= 1, "config.horizon", "must be at least 1")?;
         check(c.dt.is_finite() && c.dt > 0.0, "config.dt", "must be positive")?;
+        check(c.chi.is_finite() && c.chi > 0.0 && c.chi <= 1.0, "config.chi", "must be in (0, 1]")?;
+        check(c.circle_radius.is_finite() && c.circle_radius > 0.0, "config.circle_radius", "must be positive")?;
+        check(c.margin.is_finite() && c.margin >= 0.0, "config.margin", "must be non-negative")?;
+        check(
+            c.time_gap_leader.is_finite() && c.time_gap_leader >= 0.0,
+            "config.time_gap_leader",
+            "must be non-negative",
+        )?;
+        check(
+            c.time_gap_follower.is_finite() && c.time_gap_follower >= 0.0,
+            "config.time_gap_follower",
+            "must be non-negative",
+        )?;
+        // The model is linearised around zero heading; at pi/2 and beyond a car drives sideways.
+        check(
+            c.max_heading.is_finite() && c.max_heading > 0.0 && c.max_heading < std::f64::consts::FRAC_PI_2,
+            "config.max_heading",
+            "must be in (0, pi/2)",
+        )?;
+        check(c.lane_width.is_finite() && c.lane_width > 0.0, "config.lane_width", "must be positive")?;
         let w = &self.weights;
         for (v, f) in [(w.effort, "effort"), (w.exit_x, "exit_x"), (w.exit_y, "exit_y"), (w.vel, "vel"), (w.acc, "acc")]
         {
@@ -342,6 +362,30 @@ pub fn scenario_config(config: MpcConfig, view: &WorldView<'_>) -> MpcConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every field of `[config]` is checked: a bad value of each gives an error naming it.
+    #[test]
+    fn every_config_field_is_validated() {
+        type Spoil = fn(&mut MpcConfig);
+        let bad: [(&str, Spoil); 9] = [
+            ("config.horizon", |c| c.horizon = 0),
+            ("config.dt", |c| c.dt = 0.0),
+            ("config.chi", |c| c.chi = f64::NAN),
+            ("config.circle_radius", |c| c.circle_radius = -1.0),
+            ("config.margin", |c| c.margin = -0.1),
+            ("config.time_gap_leader", |c| c.time_gap_leader = -0.6),
+            ("config.time_gap_follower", |c| c.time_gap_follower = f64::INFINITY),
+            ("config.max_heading", |c| c.max_heading = 2.0),
+            ("config.lane_width", |c| c.lane_width = 0.0),
+        ];
+        assert!(MpcSettings::default().validate().is_ok());
+        for (field, spoil) in bad {
+            let mut s = MpcSettings::default();
+            spoil(&mut s.config);
+            let e = s.validate().expect_err(field).to_string();
+            assert!(e.contains(field), "{field}: {e}");
+        }
+    }
 
     /// Policy cards written before `courtesy` carry `yield_to_hvs`: they still load, true as
     /// `all` and false as `off`; a new file without it runs `courtesy`.
