@@ -76,8 +76,9 @@ pub fn load_scenario(path: Option<&PathBuf>, penetration: Option<f64>, duration:
     weave_experiments::setup::apply(spec, &o).context("after applying the command-line overrides")
 }
 
-/// Read settings from a TOML file; unknown keys are errors naming the key.
-fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
+/// Read settings from a TOML file; unknown keys are errors naming the key (the CLI's one
+/// reader: `weave train upper` uses it too).
+pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     toml::from_str(&text).with_context(|| format!("in {}", path.display()))
 }

@@ -7,6 +7,8 @@ use clap::Args;
 use weave_env::{EnvConfig, UpperEnv};
 use weave_rl::{Scope, TrainConfig};
 
+use crate::simulate::read_toml;
+
 #[derive(Args, Debug)]
 pub struct TrainUpperArgs {
     /// Controller to train: bilevel-g (MPC weights, global view), bilevel-l (MPC weights, local
@@ -51,11 +53,6 @@ pub struct TrainUpperArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-}
-
-fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    toml::from_str(&text).with_context(|| format!("in {}", path.display()))
 }
 
 fn training_chart(out: &Path, log: &[weave_rl::EpisodeLog]) -> Result<()> {

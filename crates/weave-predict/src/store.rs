@@ -101,8 +101,5 @@ fn read(path: &Path) -> Result<Vec<u8>, PredictError> {
     std::fs::read(path).map_err(|e| PredictError::Io { path: PathBuf::from(path), source: e })
 }
 
-/// sha256 of `bytes` as lower-case hex.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    use sha2::Digest;
-    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
-}
+/// sha256 of `bytes` as lower-case hex (weave-sim's, shared by every card).
+pub use weave_sim::output::sha256_hex;

@@ -8,7 +8,6 @@ use burn::prelude::*;
 use burn::store::ModuleRecord;
 use burn::tensor::Bytes;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use crate::agent::{to_vec, Agent, ObsLayout};
 use crate::config::{NetConfig, Scope, TrainConfig};
@@ -64,9 +63,8 @@ pub struct PolicyCard {
     pub validation: Option<crate::validation::ValidationRow>,
 }
 
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
-}
+/// sha256 of `bytes` as lower-case hex (weave-sim's, shared by every card).
+pub use weave_sim::output::sha256_hex;
 
 pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> RlError + '_ {
     move |e| RlError::Io { path: path.to_path_buf(), source: e }
