@@ -99,6 +99,15 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         return Ok(());
     }
     let s = reproduce(&o)?;
+    if o.report_only {
+        println!(
+            "{} experiments, no run made: the report is rewritten from the runs in {}",
+            s.sections.len(),
+            o.out.display()
+        );
+        println!("report: {}", s.readme.display());
+        return Ok(());
+    }
     println!(
         "{} experiments, {} runs made, {} found finished, {:.0} s wall",
         s.sections.len(),

@@ -92,9 +92,11 @@ pub fn selected(o: &ReproduceOptions) -> Result<Vec<ExperimentSpec>> {
 /// tables and figures of its finished experiments long before the last run.
 pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
     let start = Instant::now();
-    let chosen = selected(o)?;
+    // `report_only` makes nothing: every section comes from the runs already made.
+    let chosen = if o.report_only { Vec::new() } else { selected(o)? };
     // The report covers every experiment of the folder: those not chosen by `--only` join it
-    // when their runs are all finished, and are listed as not yet run otherwise.
+    // when their runs are all made (marked where some are stale), and are listed as not yet run
+    // otherwise.
     let every = selected(&ReproduceOptions { only: None, ..o.clone() })?;
     std::fs::create_dir_all(&o.out).map_err(|e| ExperimentError::io(&o.out, e))?;
     let _lock = lock(&o.out)?;
@@ -106,7 +108,6 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<ReproduceSummary> {
     let mut made = 0;
     let mut sections: Vec<Option<Section>> = vec![None; every.len()];
     let mut readme = PathBuf::new();
-    let chosen = if o.report_only { Vec::new() } else { chosen };
     for c in &chosen {
         let (_, counts) = runner.run(&runs_of(c))?;
         made += counts.made;
