@@ -106,10 +106,10 @@ pub fn stale_note(results: &[RunResult], experiment: &str) -> Option<String> {
     all.dedup();
     (!keys.is_empty()).then(|| {
         format!(
-            "> **Stale:** {} of the {} runs of this section were made by another build's simulator \
-             or controller behaviour, or by other settings, predictor or policy than this build's \
-             (their recorded fingerprints differ from this build's). Its tables and figures are \
-             those runs' numbers, not this build's; `weave reproduce --only {experiment}` makes \
+            "> **Stale:** {} of the {} runs of this section are not known to be this build's: \
+             each has no recorded fingerprint, or one that differs from this build's (another \
+             simulator or controller behaviour, other settings, predictor or policy). Its tables \
+             and figures are those runs' numbers; `weave reproduce --only {experiment}` makes \
              them again.\n\n",
             keys.len(),
             all.len()
