@@ -158,11 +158,6 @@ impl Runner {
         Ok(stamped)
     }
 
-    /// Whether every run of `runs` is finished.
-    pub fn all_finished(&self, runs: &[RunSpec]) -> bool {
-        runs.iter().all(|r| self.is_finished(r))
-    }
-
     /// Make every run of `runs` that is not finished, `jobs` at a time; all results in the order
     /// of `runs` (duplicates by key are made once).
     pub fn run(&self, runs: &[RunSpec]) -> Result<(Vec<RunResult>, RunCounts)> {
@@ -213,7 +208,8 @@ impl Runner {
         if let Some((_, e)) = failures.into_iter().next() {
             return Err(e);
         }
-        let results = self.read(runs)?;
+        // Every run is finished now (made here, or found finished above): none is stale.
+        let results = self.load(runs, |_| false)?;
         let mut keys: Vec<String> = runs.iter().map(RunSpec::key).collect();
         keys.sort();
         keys.dedup();
@@ -223,6 +219,11 @@ impl Runner {
     /// Read every run of `runs` as made, finished or stale, without making any (an error names
     /// the first that has no metrics).
     pub fn read(&self, runs: &[RunSpec]) -> Result<Vec<RunResult>> {
+        self.load(runs, |r| !self.is_finished(r))
+    }
+
+    /// The metrics of every run of `runs`, each marked stale by `stale`.
+    fn load(&self, runs: &[RunSpec], stale: impl Fn(&RunSpec) -> bool) -> Result<Vec<RunResult>> {
         let mut results = Vec::with_capacity(runs.len());
         for r in runs {
             let dir = self.run_dir(r);
@@ -230,7 +231,7 @@ impl Runner {
             let text = std::fs::read_to_string(&path).map_err(|e| ExperimentError::io(&path, e))?;
             let metrics =
                 serde_json::from_str(&text).map_err(|e| ExperimentError::Parse { path, why: e.to_string() })?;
-            results.push(RunResult { spec: r.clone(), dir, metrics, stale: !self.is_finished(r) });
+            results.push(RunResult { spec: r.clone(), dir, metrics, stale: stale(r) });
         }
         Ok(results)
     }
