@@ -79,16 +79,34 @@ impl Agent {
         rng: &mut ChaCha8Rng,
         device: &Device,
     ) -> Self {
-        let actor = match scope {
+        let actor = Self::draw_actor(scope, layout, nets, rng, device);
+        let critic = Critic::new(nets, layout.critic_shape(critic_time), rng, device);
+        Self { scope, layout, actor, critic, critic_time }
+    }
+
+    fn draw_actor(scope: Scope, layout: ObsLayout, nets: &NetConfig, rng: &mut ChaCha8Rng, device: &Device) -> Actor {
+        match scope {
             Scope::Global => {
                 let tiling =
                     Tiling { lanes: layout.lanes, cells_per_lane: layout.cells_per_lane, per_cell: layout.per_cell };
                 Actor::global(nets, layout.global_shape(), tiling, rng, device)
             }
             Scope::Local { window } => Actor::new(nets, layout.local_shape(window), layout.per_cell, rng, device),
-        };
-        let critic = Critic::new(nets, layout.critic_shape(critic_time), rng, device);
-        Self { scope, layout, actor, critic, critic_time }
+        }
+    }
+
+    /// A net of the actor's shape with weights drawn from `seed` (the action-dependent
+    /// baseline's, [`crate::action_baseline`]): drawn on its own, after the agent's nets, so that
+    /// the actor and critic of a training seed are the same with or without it.
+    pub fn seeded_actor_shape(&self, seed: u64, nets: &NetConfig, device: &Device) -> Actor {
+        let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+        device.seed(seed);
+        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+        let net = Self::draw_actor(self.scope, self.layout, nets, &mut rng, device);
+        let zeros = vec![0.0f32; self.layout.obs_len()];
+        let _ = net.log_std();
+        let _ = self.means(&net, &[&zeros], device);
+        net
     }
 
     /// Action means [B, A] of `obs`, as a tensor on `device`.

@@ -165,6 +165,21 @@ pub struct PpoConfig {
     /// `mirrored` pairs of episodes (the default; `rollouts` must then be even) or
     /// `independent` episodes.
     pub pairing: Pairing,
+    /// An action-dependent baseline per ratio group (false; needs `ratio = "per_cell"`): a net of
+    /// the actor's shape learns h(s) with A ~ sum_k z_k h_k(s) (z the exploration noise of each
+    /// component), and the advantage of cell g is A - sum_{k not in g} z_k h_k(s): the other
+    /// cells' share of the one scalar reward taken out of each cell's advantage. Unbiased (z_k
+    /// is independent of the cell's own noise and h of both), it removes the noise that 295
+    /// other components put into each cell's signal (ppo.rs; docs/upper.md).
+    pub action_baseline: bool,
+    /// The exploration noise's spread falls by this factor over `lr_anneal_episodes`,
+    /// geometrically (a shift of ln(factor) x progress added to the learned log-std; 1: no
+    /// schedule). With mirrored pairs the log-std does not learn (a pair's log-std gradients
+    /// cancel), so without a schedule the spread stays the initial one, and the actions a
+    /// sample pushes beyond the bound of +-1 earn the bound's reward: the trained mean then
+    /// optimises a reward smoothed over clipped draws, whose optimum lies off the true one
+    /// near the bounds. A falling spread shrinks that bias as the policy settles.
+    pub final_std_factor: f64,
 }
 
 impl Default for PpoConfig {
@@ -191,6 +206,8 @@ impl Default for PpoConfig {
             noise_hold_steps: 10,
             value_norm: true,
             pairing: Pairing::Mirrored,
+            action_baseline: false,
+            final_std_factor: 1.0,
         }
     }
 }
@@ -212,9 +229,20 @@ impl PpoConfig {
             noise_hold_steps: 1,
             value_norm: false,
             pairing: Pairing::Independent,
+            action_baseline: false,
+            final_std_factor: 1.0,
             gae_lambda: 0.95,
             critic_lr: 3e-4,
             ..Self::default()
+        }
+    }
+
+    /// The shift of the log-std at episode `episode` (`final_std_factor`).
+    pub fn log_std_shift(&self, episode: usize) -> f64 {
+        if self.lr_anneal_episodes == 0 {
+            0.0
+        } else {
+            self.final_std_factor.ln() * (episode as f64 / self.lr_anneal_episodes as f64).min(1.0)
         }
     }
 
@@ -343,6 +371,15 @@ impl TrainConfig {
         }
         if p.update_epochs == 0 {
             return bad("ppo.update_epochs", "must be at least 1".into());
+        }
+        if p.action_baseline && p.ratio == RatioKind::Joint {
+            return bad(
+                "ppo.action_baseline",
+                "needs ppo.ratio = \"per_cell\" (one joint ratio has no other cells to take out)".into(),
+            );
+        }
+        if !(p.final_std_factor.is_finite() && p.final_std_factor > 0.0 && p.final_std_factor <= 1.0) {
+            return bad("ppo.final_std_factor", format!("{} must be in (0, 1]", p.final_std_factor));
         }
         if p.noise_hold_steps == 0 {
             return bad("ppo.noise_hold_steps", "must be at least 1".into());

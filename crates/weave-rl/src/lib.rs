@@ -21,7 +21,9 @@
 //! |---|---|
 //! | [`nets`] | actor (two conv layers, 128-512-384, Gaussian means, learned log-std) and critic (two conv layers, 64-128-64-1) |
 //! | [`agent`] | actor and critic together over the observation layout, global or local |
+//! | [`action_baseline`] | the action-dependent baseline: each cell's advantage without the other cells' predicted share |
 //! | [`gae`] | generalised advantage estimation |
+//! | [`grad_norm`] | global gradient-norm clipping |
 //! | [`init`] | orthogonal initial weights from a seeded generator |
 //! | [`ppo`] | action sampling, the rollout, the clipped-surrogate update |
 //! | [`rollout`] | episodes of the current policy, on several environments at once |
@@ -40,9 +42,13 @@ pub mod net_config;
 pub mod policy;
 
 #[cfg(feature = "training")]
+pub mod action_baseline;
+#[cfg(feature = "training")]
 pub mod agent;
 #[cfg(feature = "training")]
 pub mod gae;
+#[cfg(feature = "training")]
+pub mod grad_norm;
 #[cfg(feature = "training")]
 pub mod init;
 #[cfg(feature = "training")]

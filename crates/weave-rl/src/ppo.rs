@@ -19,15 +19,16 @@
 //! over the groups of (rho_g - 1) - log rho_g (the non-negative estimator), exceeds `target_kl`;
 //! the critic trains through every epoch.
 
-use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
+use crate::action_baseline::{fit_step, group_advantages, ActionBaseline};
 use crate::agent::{to_vec, Agent};
 use crate::config::{CriticLoss, PpoConfig, RatioKind};
+pub use crate::grad_norm::clip_global_norm;
 
 const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
@@ -40,6 +41,9 @@ pub struct Rollout {
     pub actions: Vec<Vec<f32>>,
     /// Per-dimension log densities of the actions under the policy that sampled them.
     pub log_probs: Vec<Vec<f32>>,
+    /// The standard normal draws z of the actions (action = mean + exp(log_std) z), for the
+    /// action-dependent baseline.
+    pub noise: Vec<Vec<f32>>,
     /// Rewards as the learner sees them (normalised when `normalise_rewards`).
     pub rewards: Vec<f64>,
     pub dones: Vec<bool>,
@@ -54,6 +58,7 @@ impl Rollout {
         self.to_go.extend_from_slice(&other.to_go);
         self.actions.extend_from_slice(&other.actions);
         self.log_probs.extend_from_slice(&other.log_probs);
+        self.noise.extend_from_slice(&other.noise);
         self.rewards.extend_from_slice(&other.rewards);
         self.dones.extend_from_slice(&other.dones);
         self.terms.extend_from_slice(&other.terms);
@@ -105,6 +110,9 @@ pub struct UpdateStats {
     /// Mean global gradient norm of the actor and the critic before clipping.
     pub actor_grad_norm: f64,
     pub critic_grad_norm: f64,
+    /// Share of the advantages' variance that the action-dependent baseline explained before
+    /// the update (NaN without one).
+    pub baseline_ev: f64,
 }
 
 fn t1(v: Vec<f32>, device: &Device) -> Tensor<1> {
@@ -131,45 +139,6 @@ pub fn values(agent: &Agent, obs: &[Vec<f32>], to_go: &[f32], norm: ValueScale, 
         .collect()
 }
 
-/// Sum of the squared gradients of a module's float parameters.
-struct SquaredNorm<'a> {
-    grads: &'a GradientsParams,
-    sum: f64,
-}
-
-impl ModuleVisitor for SquaredNorm<'_> {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        if let Some(g) = self.grads.get::<D>(param.id) {
-            self.sum += f64::from(to_vec(g.square().sum())[0]);
-        }
-    }
-}
-
-/// Every gradient of a module's float parameters scaled by `factor`.
-struct Scale<'a> {
-    grads: &'a mut GradientsParams,
-    factor: f64,
-}
-
-impl ModuleVisitor for Scale<'_> {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        if let Some(g) = self.grads.remove::<D>(param.id) {
-            self.grads.register::<D>(param.id, g.mul_scalar(self.factor));
-        }
-    }
-}
-
-/// Clip the gradients of `module` to the global norm `max_norm`; returns the norm before.
-pub fn clip_global_norm<M: Module>(grads: &mut GradientsParams, module: &M, max_norm: f64) -> f64 {
-    let mut n = SquaredNorm { grads, sum: 0.0 };
-    module.visit(&mut n);
-    let norm = n.sum.sqrt();
-    if norm > max_norm && norm.is_finite() {
-        module.visit(&mut Scale { grads, factor: max_norm / norm });
-    }
-    norm
-}
-
 /// The critic's loss of values `v` against targets `r`.
 fn critic_loss(v: Tensor<1>, r: Tensor<1>, cfg: &PpoConfig) -> Tensor<1> {
     let d = v - r;
@@ -192,6 +161,9 @@ pub struct Batch<'a> {
     pub returns: &'a [f64],
     /// The critic's scale: it learns (R - shift) / scale ([`crate::value_norm`]).
     pub value_norm: ValueScale,
+    /// Added to the actor's log-std, as in the rollouts that drew the batch
+    /// (`ppo.final_std_factor`).
+    pub log_std_shift: f64,
 }
 
 /// The affine map between the critic's output and a value: V = shift + scale x output.
@@ -207,10 +179,14 @@ impl ValueScale {
 }
 
 /// The PPO update of `agent` (on the autodiff `device`) from `batch`, with learning rates scaled
-/// by `lr_factor`; `rng` orders the minibatches.
+/// by `lr_factor`; `rng` orders the minibatches. With `baseline` (`ppo.action_baseline`) each
+/// group's advantage is taken without the other groups' predicted share
+/// ([`crate::action_baseline`]), and the baseline is fitted through every epoch as the critic.
+#[allow(clippy::too_many_arguments)]
 pub fn update(
     agent: &mut Agent,
     optim: (&mut ModuleOptimizer, &mut ModuleOptimizer),
+    mut baseline: Option<ActionBaseline<'_>>,
     batch: &Batch<'_>,
     cfg: &PpoConfig,
     lr_factor: f64,
@@ -227,6 +203,20 @@ pub fn update(
         RatioKind::Joint => (1, a_len),
     };
     debug_assert_eq!(groups * per_group, a_len);
+    // The advantage of every (sample, group): the sample's own, or with the baseline the
+    // sample's less the other groups' predicted shares (h from before this update's fit).
+    let adv_scale = crate::action_baseline::scale(batch.advantages);
+    let (group_adv, baseline_ev) = match &baseline {
+        Some(b) => group_advantages(
+            agent,
+            b.net,
+            (&rollout.obs, &rollout.noise),
+            batch.advantages,
+            (groups, per_group),
+            device,
+        ),
+        None => (batch.advantages.iter().flat_map(|&a| std::iter::repeat_n(a, groups)).collect(), f64::NAN),
+    };
     let mut idx: Vec<usize> = (0..n).collect();
     let mut sums = UpdateStats::default();
     let (mut batches, mut actor_batches) = (0usize, 0usize);
@@ -242,9 +232,13 @@ pub fn update(
             let to_go: Vec<f32> = mb.iter().map(|&i| rollout.to_go[i]).collect();
             let actions: Vec<f32> = mb.iter().flat_map(|&i| rollout.actions[i].iter().copied()).collect();
             let old: Vec<f32> = mb.iter().flat_map(|&i| rollout.log_probs[i].iter().copied()).collect();
-            let a_mb: Vec<f64> = mb.iter().map(|&i| batch.advantages[i]).collect();
-            let mean_a = a_mb.iter().sum::<f64>() / m as f64;
-            let std_a = (a_mb.iter().map(|a| (a - mean_a).powi(2)).sum::<f64>() / m as f64).sqrt();
+            // Normalised over the minibatch's (sample, group) advantages (without the baseline
+            // each sample's repeated per group: the same mean and spread as the samples').
+            let a_mb: Vec<f64> =
+                mb.iter().flat_map(|&i| group_adv[i * groups..(i + 1) * groups].iter().copied()).collect();
+            let k = a_mb.len() as f64;
+            let mean_a = a_mb.iter().sum::<f64>() / k;
+            let std_a = (a_mb.iter().map(|a| (a - mean_a).powi(2)).sum::<f64>() / k).sqrt();
             let a_norm: Vec<f32> = a_mb.iter().map(|a| ((a - mean_a) / (std_a + 1e-8)) as f32).collect();
             let vn = batch.value_norm;
             let r_mb: Vec<f32> = mb.iter().map(|&i| ((batch.returns[i] - vn.shift) / vn.scale) as f32).collect();
@@ -256,6 +250,12 @@ pub fn update(
             let mut grads = GradientsParams::from_grads(loss_c.backward(), &agent.critic);
             sums.critic_grad_norm += clip_global_norm(&mut grads, &agent.critic, cfg.max_grad_norm);
             agent.critic = optim_critic.step(cfg.critic_lr * lr_factor, agent.critic.clone(), grads);
+            if let Some(b) = baseline.as_mut() {
+                let noise: Vec<f32> = mb.iter().flat_map(|&i| rollout.noise[i].iter().copied()).collect();
+                let target: Vec<f32> = mb.iter().map(|&i| (batch.advantages[i] / adv_scale) as f32).collect();
+                let lr = cfg.critic_lr * lr_factor;
+                fit_step(agent, b, &obs, noise, target, lr, cfg.max_grad_norm, device);
+            }
             batches += 1;
             if !actor_on {
                 continue;
@@ -263,7 +263,7 @@ pub fn update(
 
             // Actor.
             let mean = agent.means(&agent.actor, &obs, device);
-            let log_std = agent.log_std(&agent.actor);
+            let log_std = agent.log_std(&agent.actor).add_scalar(batch.log_std_shift);
             let act = t2(actions, [m, a_len], device);
             let z = (act - mean) / log_std.clone().exp().unsqueeze_dim::<2>(0);
             let logp: Tensor<2> =
@@ -271,7 +271,7 @@ pub fn update(
             let log_ratio: Tensor<2> =
                 (logp - t2(old, [m, a_len], device)).reshape([m, groups, per_group]).sum_dim(2).reshape([m, groups]);
             let ratio = log_ratio.clone().exp();
-            let adv_t = t1(a_norm, device).unsqueeze_dim::<2>(1);
+            let adv_t = t2(a_norm, [m, groups], device);
             let surr =
                 (ratio.clone() * adv_t.clone()).min_pair(ratio.clone().clamp(1.0 - cfg.clip, 1.0 + cfg.clip) * adv_t);
             let entropy = log_std.mean().add_scalar(0.5 * (1.0 + LN_2PI));
@@ -311,5 +311,6 @@ pub fn update(
         epochs: sums.epochs,
         actor_grad_norm: sums.actor_grad_norm / ka,
         critic_grad_norm: sums.critic_grad_norm / k,
+        baseline_ev,
     }
 }

@@ -26,6 +26,8 @@ pub struct EpisodePlan {
     pub noise: ChaCha8Rng,
     /// Negate every noise draw (the second episode of a mirrored pair).
     pub mirror: bool,
+    /// Added to the actor's log-std for the exploration noise (`ppo.final_std_factor`'s schedule).
+    pub log_std_shift: f64,
 }
 
 /// One finished episode.
@@ -65,7 +67,8 @@ pub fn run_episode(
     let mut roll = Rollout::default();
     let horizon = env.episode_steps().max(1) as f32;
     let mut obs = env.reset(plan.sim_seed, plan.penetration)?;
-    let log_std = to_vec(agent.log_std(&agent.actor));
+    let log_std: Vec<f32> =
+        to_vec(agent.log_std(&agent.actor)).into_iter().map(|l| (f64::from(l) + plan.log_std_shift) as f32).collect();
     let (mut env_s, mut policy_s, mut ret) = (0.0, 0.0, 0.0);
     let predictor_before = env.predictor_seconds();
     let mut z = Vec::new();
@@ -91,6 +94,7 @@ pub fn run_episode(
         roll.obs.push(std::mem::replace(&mut obs, tr.observation));
         roll.actions.push(action);
         roll.log_probs.push(logp);
+        roll.noise.push(z.iter().map(|&x| x as f32).collect());
         roll.rewards.push(tr.reward);
         roll.dones.push(tr.done);
         roll.terms.push(tr.terms);

@@ -35,11 +35,13 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::action_baseline::ActionBaseline;
 use crate::agent::{Agent, ObsLayout};
 use crate::config::{episode_seed, Pairing, TimeLimit, TrainConfig};
 use crate::environment::{Environment, Progress};
 use crate::error::RlError;
 use crate::gae::gae;
+use crate::nets::Actor;
 use crate::ppo::{update, values, Batch, Rollout, UpdateStats, ValueScale};
 use crate::rollout::{collect, EpisodePlan};
 use crate::store::{
@@ -50,6 +52,9 @@ use crate::value_norm::ValueNorm;
 
 /// The best validated actor in `checkpoint/` (what `policy.bpk` ships once a validation ran).
 pub const BEST: &str = "best_actor.bpk";
+
+/// Mixed into the training seed for the action-dependent baseline's initial weights.
+const BASELINE_SEED: u64 = 0xBA5E_11AE;
 
 /// One row of `train_log.csv`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -101,6 +106,10 @@ pub struct EpisodeLog {
     /// KL, clip fraction and the other update columns).
     #[serde(default)]
     pub update: usize,
+    /// Share of the update's advantages that the action-dependent baseline explained before the
+    /// update (empty without one).
+    #[serde(default)]
+    pub baseline_ev: Option<f64>,
 }
 
 /// Running mean and variance (Welford) of the discounted return, for reward normalisation.
@@ -217,6 +226,12 @@ pub fn train(
         )?;
     let mut opt_a = optimiser(cfg);
     let mut opt_c = optimiser(cfg);
+    // The action-dependent baseline's net (a seed of its own: the actor and critic of a seed
+    // do not depend on whether it is on) and optimiser.
+    let mut baseline = cfg
+        .ppo
+        .action_baseline
+        .then(|| (agent.seeded_actor_shape(cfg.seed ^ BASELINE_SEED, &cfg.nets, &device), optimiser(cfg)));
     let state_path = ck.join("state.json");
     let resumed = state_path.exists();
     let mut st = TrainState {
@@ -244,7 +259,13 @@ pub fn train(
         st = TrainState { config: cfg.clone(), ..saved };
         agent.actor = load_module(agent.actor, read(&ck.join("actor.bpk"))?, &ck.join("actor.bpk"))?;
         agent.critic = load_module(agent.critic, read(&ck.join("critic.bpk"))?, &ck.join("critic.bpk"))?;
-        for (opt, name) in [(&mut opt_a, "actor_optim.bpk"), (&mut opt_c, "critic_optim.bpk")] {
+        let mut optims = vec![(&mut opt_a, "actor_optim.bpk"), (&mut opt_c, "critic_optim.bpk")];
+        if let Some((net, opt_b)) = baseline.as_mut() {
+            let p = ck.join("baseline.bpk");
+            *net = load_module(net.clone(), read(&p)?, &p)?;
+            optims.push((opt_b, "baseline_optim.bpk"));
+        }
+        for (opt, name) in optims {
             let p = ck.join(name);
             let loaded = std::mem::replace(opt, optimiser(cfg))
                 .load(&p)
@@ -271,6 +292,7 @@ pub fn train(
                     penetration: cfg.penetrations[rng_for(cfg.seed, d, 1).random_range(0..cfg.penetrations.len())],
                     noise: rng_for(cfg.seed, d, 2),
                     mirror,
+                    log_std_shift: cfg.ppo.log_std_shift(first),
                 }
             })
             .collect();
@@ -331,11 +353,13 @@ pub fn train(
         let lr_factor = cfg.ppo.lr_factor(first);
         st.value_norm.push(&rets);
         let value_norm = scale(&st.value_norm);
-        let batch = Batch { rollout: &batch_roll, advantages: &adv, returns: &rets, value_norm };
+        let log_std_shift = cfg.ppo.log_std_shift(first);
+        let batch = Batch { rollout: &batch_roll, advantages: &adv, returns: &rets, value_norm, log_std_shift };
         let stats: UpdateStats = learner.install(|| {
             update(
                 &mut agent,
                 (&mut opt_a, &mut opt_c),
+                baseline.as_mut().map(|(net, optim)| ActionBaseline { net, optim }),
                 &batch,
                 &cfg.ppo,
                 lr_factor,
@@ -376,6 +400,7 @@ pub fn train(
                 policy_s: ep.policy_s,
                 update_s: update_s / episodes.len() as f64,
                 update: first / cfg.rollouts,
+                baseline_ev: stats.baseline_ev.is_finite().then_some(stats.baseline_ev),
             });
         }
         st.episodes_done += episodes.len();
@@ -391,7 +416,7 @@ pub fn train(
             write_csv(out, &st.validation)?;
         }
         write_policy(out, cfg, &st, &agent, info)?;
-        checkpoint(&ck, &agent, &opt_a, &opt_c, &st)?;
+        checkpoint(&ck, &agent, (&opt_a, &opt_c), baseline.as_ref(), &st)?;
         on_episode(&st.log);
     }
     let card = write_policy(out, cfg, &st, &agent, info)?;
@@ -434,18 +459,26 @@ pub fn best_validation(rows: &[ValidationRow]) -> Option<&ValidationRow> {
     best_index(rows).map(|i| &rows[i])
 }
 
+type Optim = burn::optim::ModuleOptimizer;
+
 fn checkpoint(
     ck: &Path,
     agent: &Agent,
-    opt_a: &burn::optim::ModuleOptimizer,
-    opt_c: &burn::optim::ModuleOptimizer,
+    (opt_a, opt_c): (&Optim, &Optim),
+    baseline: Option<&(Actor, Optim)>,
     st: &TrainState,
 ) -> Result<(), RlError> {
     let p = ck.join("actor.bpk");
     write_atomic(&p, &module_bytes(&agent.actor, &p)?)?;
     let p = ck.join("critic.bpk");
     write_atomic(&p, &module_bytes(&agent.critic, &p)?)?;
-    for (opt, name) in [(opt_a, "actor_optim.bpk"), (opt_c, "critic_optim.bpk")] {
+    let mut optims = vec![(opt_a, "actor_optim.bpk"), (opt_c, "critic_optim.bpk")];
+    if let Some((net, opt_b)) = baseline {
+        let p = ck.join("baseline.bpk");
+        write_atomic(&p, &module_bytes(net, &p)?)?;
+        optims.push((opt_b, "baseline_optim.bpk"));
+    }
+    for (opt, name) in optims {
         let p = ck.join(name);
         let bytes = opt.into_bytes().map_err(|e| RlError::Format { path: p.clone(), why: format!("{e:?}") })?;
         write_atomic(&p, &bytes)?;

@@ -169,6 +169,48 @@ fn an_interrupted_run_resumes_to_the_same_policy() {
     }
 }
 
+/// The action-dependent baseline (`ppo.action_baseline`): its net and optimiser travel in the
+/// checkpoint (an interrupted run resumes to the same policy), and on the toy env, whose reward
+/// has the same gradient in every component, it learns to explain part of the advantages.
+#[test]
+fn the_action_baseline_resumes_and_learns_the_toys_advantages() {
+    let (whole, split) = (tmp("baseline-whole"), tmp("baseline-split"));
+    let cfg = |episodes| {
+        let mut c = toy_config(Scope::Global, episodes, 5);
+        c.ppo.action_baseline = true;
+        c
+    };
+    let t_whole = run(&cfg(16), &whole, 32);
+    run(&cfg(8), &split, 32);
+    let t_split = run(&cfg(16), &split, 32);
+    assert!(t_split.resumed);
+    let strip = |t: &weave_rl::Trained| -> Vec<_> {
+        t.log
+            .iter()
+            .map(|l| weave_rl::EpisodeLog { wall_s: 0.0, env_s: 0.0, policy_s: 0.0, update_s: 0.0, ..l.clone() })
+            .collect()
+    };
+    assert_eq!(strip(&t_whole), strip(&t_split));
+    assert_eq!(probe_actions(&whole), probe_actions(&split));
+    assert!(split.join("checkpoint/baseline.bpk").exists());
+    // One value per update (its two episodes repeat it). h lags the policy by an update, so the
+    // share swings (negative where the policy overshot the target and the gradient turned);
+    // its median over the updates shows that it learns at all (an untrained h gives about 0).
+    let mut ev: Vec<f64> =
+        t_whole.log.iter().step_by(2).map(|l| l.baseline_ev.expect("logged with the baseline on")).collect();
+    ev.sort_by(f64::total_cmp);
+    let median = 0.5 * (ev[ev.len() / 2 - 1] + ev[ev.len() / 2]);
+    assert!(median > 0.3, "the baseline explains a median {median:.3} of the advantages ({ev:?})");
+    // Without it nothing is logged; with a joint ratio it is refused, naming the field.
+    let mut joint = cfg(2);
+    joint.ppo.ratio = weave_rl::config::RatioKind::Joint;
+    let err = joint.validate().unwrap_err().to_string();
+    assert!(err.starts_with("ppo.action_baseline"), "{err}");
+    for d in [whole, split] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
 #[test]
 fn a_saved_policy_loads_to_the_same_actions_and_a_tampered_one_is_refused() {
     let out = tmp("save");
@@ -290,11 +332,17 @@ fn the_critic_fits_a_fixed_rollouts_returns() {
         .map(|(o, &g)| 4.0 * (o[..6].iter().map(|&x| f64::from(x)).sum::<f64>() / 6.0 - 0.5) + f64::from(g))
         .collect();
     let zeros = vec![0.0; returns.len()];
-    let batch = Batch { rollout: &roll, advantages: &zeros, returns: &returns, value_norm: ValueScale::IDENTITY };
+    let batch = Batch {
+        rollout: &roll,
+        advantages: &zeros,
+        returns: &returns,
+        value_norm: ValueScale::IDENTITY,
+        log_std_shift: 0.0,
+    };
     let (mut oa, mut oc) = (burn::optim::AdamConfig::new().init(), burn::optim::AdamConfig::new().init());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     for _ in 0..40 {
-        update(&mut agent, (&mut oa, &mut oc), &batch, &cfg.ppo, 1.0, &mut rng, &device);
+        update(&mut agent, (&mut oa, &mut oc), None, &batch, &cfg.ppo, 1.0, &mut rng, &device);
     }
     let v = values(&agent, &roll.obs, &roll.to_go, ValueScale::IDENTITY, &device);
     let ev = weave_rl::explained_variance(&returns, &v);

@@ -6,7 +6,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::synthetic::{evaluate, Synthetic};
+use common::synthetic::{decompose, evaluate, optimum_coefficients, Synthetic};
 use weave_rl::{train, NetConfig, PpoConfig, PpoPolicy, RunInfo, Scope, TrainConfig, ValidationConfig};
 
 /// Evaluation episodes (never trained on: training episodes use seeds 100 + 1000 seed + e).
@@ -47,8 +47,8 @@ fn gap_closed(cfg: &TrainConfig, steps: usize, out: &Path) -> (f64, f64, Vec<f64
         if verbose {
             let l = log.last().unwrap();
             println!(
-                "  e {} ret {:.1} ev {:.3} kl {:.4} clip {:.3} epochs {} ent {:.3} gn {:.2}/{:.2} act {:.2} env {:.2} pol {:.2} upd {:.2}",
-                l.episode, l.episode_return, l.explained_variance, l.approx_kl, l.clip_fraction, l.epochs,
+                "  e {} ret {:.1} ev {:.3} bev {:.3} kl {:.4} clip {:.3} epochs {} ent {:.3} gn {:.2}/{:.2} act {:.2} env {:.2} pol {:.2} upd {:.2}",
+                l.episode, l.episode_return, l.explained_variance, l.baseline_ev.unwrap_or(f64::NAN), l.approx_kl, l.clip_fraction, l.epochs,
                 l.entropy, l.actor_grad_norm, l.critic_grad_norm, l.active_units, l.env_s, l.policy_s, l.update_s
             );
         }
@@ -56,6 +56,16 @@ fn gap_closed(cfg: &TrainConfig, steps: usize, out: &Path) -> (f64, f64, Vec<f64
     .expect("training runs");
     let p = PpoPolicy::load(out).expect("policy loads");
     let (policy, zero, best) = evaluate(&EVAL_SEEDS, steps, |o| p.mean_actions(&[o]));
+    if std::env::var("WEAVE_SYNTH_DECOMPOSE").is_ok() {
+        // Which part of the optimum the policy has: its per-component fit beside the optimum's.
+        let fit = decompose(&EVAL_SEEDS, steps, |o| p.mean_actions(&[o]));
+        for (j, (f, o)) in fit.iter().zip(optimum_coefficients()).enumerate() {
+            println!(
+                "  component {j}: offset {:+.3} (optimum {:+.3}), own slope {:+.3} ({:+.3}), neighbour slope {:+.3} ({:+.3})",
+                f[0], o[0], f[1], o[1], f[2], o[2]
+            );
+        }
+    }
     let ev: Vec<f64> = t.log.iter().map(|l| l.explained_variance).collect();
     let tail = &ev[ev.len().saturating_sub(10)..];
     let returns = t.log.iter().map(|l| l.episode_return).collect();

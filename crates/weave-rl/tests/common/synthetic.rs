@@ -66,6 +66,10 @@ pub struct Synthetic {
     pub instance: u64,
     /// The bound the reward clips actions to (1, as the real action's).
     pub clip: f32,
+    /// Observe the features centred and scaled ((x - 1/2) / 0.3 for d and 1 - d, (x - 0.35) / 0.15
+    /// for the count) instead of raw (false; `WEAVE_SYNTH_CENTRED` set: true): a diagnostic of the
+    /// observation's scale.
+    pub centred: bool,
     t: usize,
     rng: ChaCha8Rng,
     own_rng: ChaCha8Rng,
@@ -88,6 +92,8 @@ impl Synthetic {
             common_noise: 0.5,
             instance: 0,
             clip: 1.0,
+            // Read here so that every instance (training, validation, evaluation) agrees.
+            centred: std::env::var_os("WEAVE_SYNTH_CENTRED").is_some(),
             t: 0,
             rng: ChaCha8Rng::seed_from_u64(0),
             own_rng: ChaCha8Rng::seed_from_u64(0),
@@ -123,7 +129,12 @@ impl Synthetic {
         let mut o = vec![0.0f32; 3 * n * DEPTH + 1];
         for (h, frame) in self.history.iter().enumerate() {
             for (c, &d) in frame.iter().enumerate() {
-                for (f, v) in [d, 0.1 + 0.5 * d, 1.0 - d].into_iter().enumerate() {
+                let features = if self.centred {
+                    [(d - 0.5) / 0.3, (0.5 * d - 0.25) / 0.15, (0.5 - d) / 0.3]
+                } else {
+                    [d, 0.1 + 0.5 * d, 1.0 - d]
+                };
+                for (f, v) in features.into_iter().enumerate() {
                     o[(f * n + c) * DEPTH + h] = v;
                 }
             }
@@ -241,4 +252,71 @@ pub fn evaluate(seeds: &[u64], steps: usize, mut act: impl FnMut(&[f32]) -> Vec<
     }
     let n = seeds.len() as f64;
     (policy / n, zero / n, best / n)
+}
+
+/// Least-squares coefficients (offset, own-state slope, neighbour slope) per action component of
+/// `act` on the states of `seeds`: a_{c,j} ~ b_j + k_j (d_c - 1/2) + m_j (d_{c+1} - d_{c-1}), over
+/// the cells whose optimum is inside the clamp (|a*| < 0.9), so that the optimum's own fit gives
+/// back (B, K, M). The trained policy's coefficients beside those say which part of the optimum
+/// it has learnt.
+pub fn decompose(seeds: &[u64], steps: usize, mut act: impl FnMut(&[f32]) -> Vec<f32>) -> Vec<[f64; 3]> {
+    // Normal equations per component: X^T X and X^T y with x = (1, own, neighbour).
+    let mut xtx = [[[0.0f64; 3]; 3]; PER_CELL];
+    let mut xty = [[0.0f64; 3]; PER_CELL];
+    for &s in seeds {
+        let mut env = Synthetic::new(steps);
+        let mut obs = env.reset(s, 0.6).unwrap();
+        for _ in 0..steps {
+            let a = act(&obs);
+            let opt = env.optimum();
+            let d = &env.history[0];
+            for l in 0..LANES {
+                for i in 1..CELLS_PER_LANE - 1 {
+                    let c = l * CELLS_PER_LANE + i;
+                    let x = [1.0, f64::from(d[c] - 0.5), f64::from(d[c + 1] - d[c - 1])];
+                    for j in 0..PER_CELL {
+                        if opt[c * PER_CELL + j].abs() >= 0.9 {
+                            continue;
+                        }
+                        let y = f64::from(a[c * PER_CELL + j]);
+                        for p in 0..3 {
+                            xty[j][p] += x[p] * y;
+                            for q in 0..3 {
+                                xtx[j][p][q] += x[p] * x[q];
+                            }
+                        }
+                    }
+                }
+            }
+            obs = env.step(&a).unwrap().observation;
+        }
+    }
+    (0..PER_CELL).map(|j| solve3(xtx[j], xty[j])).collect()
+}
+
+/// The optimum's coefficients (B, K, M) per component.
+pub fn optimum_coefficients() -> Vec<[f64; 3]> {
+    (0..PER_CELL).map(|j| [f64::from(B[j]), f64::from(K[j]), f64::from(M[j])]).collect()
+}
+
+/// x with a x = b (Gaussian elimination with partial pivoting).
+#[allow(clippy::needless_range_loop)]
+fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
+    for k in 0..3 {
+        let p = (k..3).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs())).unwrap();
+        a.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..3 {
+            let f = a[i][k] / a[k][k];
+            for q in k..3 {
+                a[i][q] -= f * a[k][q];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    let mut x = [0.0; 3];
+    for k in (0..3).rev() {
+        x[k] = (b[k] - (k + 1..3).map(|q| a[k][q] * x[q]).sum::<f64>()) / a[k][k];
+    }
+    x
 }
