@@ -13,7 +13,6 @@ const LONG_FILES: &[(&str, &str)] = &[
     ("crates/weave-control/src/mpc/exits.rs", "gap seeking, claims and courtesy in one planner: one file per rule"),
     ("crates/weave-mpc/src/solvers/structured/parse.rs", "the plan of a pattern and the stage reader"),
     ("crates/weave-mpc/src/solvers/structured/mod.rs", "settings, objective helpers, the plan cache and the row loop"),
-    ("crates/weave-rl/src/train.rs", "the episode loop, returns and pairing, the checkpoint"),
     ("crates/weave-control/tests/mpc_exits.rs", "scenarios of seeking, claims and courtesy: one test file per rule"),
 ];
 

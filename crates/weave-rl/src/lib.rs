@@ -28,6 +28,8 @@
 //! | [`ppo`] | action sampling, the rollout, the clipped-surrogate update |
 //! | [`rollout`] | episodes of the current policy, on several environments at once |
 //! | [`train`] | the training loop with a checkpoint per update and exact resume |
+//! | [`run_state`] | a run's log rows, return statistics, resumable state and outcome |
+//! | [`checkpoint`] | a training folder's files: the checkpoint, the shipped policy, its card and log |
 //! | [`value_norm`] | running statistics of the critic's targets, the critic learns them normalised |
 //! | [`validation`] | the mean action against action 0 on held-out cases, every few episodes; the best ships |
 //! | [`store`] | burn nets as burnpack bytes |
@@ -46,6 +48,8 @@ pub mod action_baseline;
 #[cfg(feature = "training")]
 pub mod agent;
 #[cfg(feature = "training")]
+pub mod checkpoint;
+#[cfg(feature = "training")]
 pub mod gae;
 #[cfg(feature = "training")]
 pub mod grad_norm;
@@ -57,6 +61,8 @@ pub mod nets;
 pub mod ppo;
 #[cfg(feature = "training")]
 pub mod rollout;
+#[cfg(feature = "training")]
+pub mod run_state;
 #[cfg(feature = "training")]
 pub mod store;
 #[cfg(feature = "training")]

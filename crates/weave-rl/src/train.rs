@@ -8,19 +8,23 @@
 //! go, mapped from its normalised output ([`crate::value_norm`]); GAE per episode with V(s_T)
 //! bootstrapped at the time limit (`time_limit = "bootstrap"`); with mirrored pairs
 //! (`pairing = "mirrored"`) each pair's advantages replaced by +-half their difference
-//! ([`mirror_advantages`]); one PPO update ([`crate::ppo`])
-//! on the episodes together at learning rates annealed over `lr_anneal_episodes`; every
+//! ([`mirror_advantages`]); one PPO update ([`crate::ppo`], with the action-dependent
+//! baseline of [`crate::action_baseline`] when `action_baseline`) on the episodes together at
+//! learning rates annealed over `lr_anneal_episodes` (and the exploration spread with them
+//! when `final_std_factor` < 1); every
 //! `validation.every` episodes a validation ([`crate::validation`]). `train_log.csv` logs per
 //! episode the return and its terms and the time split of the episode (environment, of it the
 //! HV predictor, policy forward passes, its share of the update), and per update (on each of its
 //! episodes) the losses, the critic's explained variance on the episode, the KL estimate, the
 //! clip fraction, the entropy, the learning rate, the epochs the KL stop left, the gradient
-//! norms and the share of active conv units.
+//! norms, the share of active conv units and the share of the advantages the action-dependent
+//! baseline explained. The log's rows and the resumable state are [`crate::run_state`]'s, the
+//! folder's files [`crate::checkpoint`]'s.
 //!
 //! Output folder: `policy.bpk` + `card.json` (the best validated actor, or the last one before
 //! any validation), `train_log.csv` (one row per episode), `validation.csv` (one row per
-//! validation) and `checkpoint/` (`actor.bpk`, `critic.bpk`, the two Adam states, the best
-//! validated actor and `state.json`). Starting again with the same folder and settings resumes
+//! validation) and `checkpoint/` (`actor.bpk`, `critic.bpk`, the two Adam states, the
+//! baseline's net and Adam state when it is on, the best validated actor and `state.json`). Starting again with the same folder and settings resumes
 //! after the last finished update: every random choice of episode e (its simulation seed, its
 //! penetration rate, the action noise) and of the update after it (the minibatch order) is drawn
 //! from generators seeded by (seed, e), and updates cover aligned groups of episodes, so a
@@ -33,150 +37,24 @@ use burn::optim::AdamConfig;
 use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 use crate::action_baseline::ActionBaseline;
-use crate::agent::{Agent, ObsLayout};
+use crate::agent::Agent;
+pub use crate::checkpoint::{best_index, best_validation, BEST};
+use crate::checkpoint::{checkpoint, write_policy};
 use crate::config::{episode_seed, Pairing, TimeLimit, TrainConfig};
 use crate::environment::{Environment, Progress};
 use crate::error::RlError;
 use crate::gae::gae;
-use crate::nets::Actor;
 use crate::ppo::{update, values, Batch, Rollout, UpdateStats, ValueScale};
 use crate::rollout::{collect, EpisodePlan};
-use crate::store::{
-    actor_bytes, io, load_module, module_bytes, read, sha256_hex, write_atomic, PolicyCard, CARD, POLICY,
-};
-use crate::validation::{validate, write_csv, ValidationRow};
+pub use crate::run_state::{EpisodeLog, RunInfo, RunningStat, TrainState, Trained};
+use crate::store::{actor_bytes, io, load_module, read, write_atomic};
+use crate::validation::{validate, write_csv};
 use crate::value_norm::ValueNorm;
-
-/// The best validated actor in `checkpoint/` (what `policy.bpk` ships once a validation ran).
-pub const BEST: &str = "best_actor.bpk";
 
 /// Mixed into the training seed for the action-dependent baseline's initial weights.
 const BASELINE_SEED: u64 = 0xBA5E_11AE;
-
-/// One row of `train_log.csv`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EpisodeLog {
-    pub episode: usize,
-    pub sim_seed: u64,
-    pub penetration: f64,
-    pub steps: usize,
-    /// Undiscounted return and the sums of its terms over the episode.
-    pub episode_return: f64,
-    pub speed_term: f64,
-    pub flow_term: f64,
-    pub miss_term: f64,
-    pub actor_loss: f64,
-    pub critic_loss: f64,
-    pub entropy: f64,
-    pub approx_kl: f64,
-    pub clip_fraction: f64,
-    /// Wall time of the episode (rollout and update) [s].
-    pub wall_s: f64,
-    /// 1 - Var(R - V) / Var(R) of the critic's values before the update on the rollout.
-    #[serde(default)]
-    pub explained_variance: f64,
-    /// Actor learning rate of the update.
-    #[serde(default)]
-    pub learning_rate: f64,
-    /// Epochs the update ran (fewer than `update_epochs` after a KL stop).
-    #[serde(default)]
-    pub epochs: usize,
-    /// Mean global gradient norms before clipping.
-    #[serde(default)]
-    pub actor_grad_norm: f64,
-    #[serde(default)]
-    pub critic_grad_norm: f64,
-    /// Share of the actor's second-conv units active on the rollout's observations.
-    #[serde(default)]
-    pub active_units: f64,
-    /// Time split of the episode [s]: environment steps, of which HV prediction, policy forward
-    /// passes and sampling, the update.
-    #[serde(default)]
-    pub env_s: f64,
-    #[serde(default)]
-    pub predictor_s: f64,
-    #[serde(default)]
-    pub policy_s: f64,
-    #[serde(default)]
-    pub update_s: f64,
-    /// The update this episode's rollout went into (episodes of one update share its losses,
-    /// KL, clip fraction and the other update columns).
-    #[serde(default)]
-    pub update: usize,
-    /// Share of the update's advantages that the action-dependent baseline explained before the
-    /// update (empty without one).
-    #[serde(default)]
-    pub baseline_ev: Option<f64>,
-}
-
-/// Running mean and variance (Welford) of the discounted return, for reward normalisation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct RunningStat {
-    pub count: f64,
-    pub mean: f64,
-    pub m2: f64,
-}
-
-impl RunningStat {
-    pub fn push(&mut self, x: f64) {
-        self.count += 1.0;
-        let d = x - self.mean;
-        self.mean += d / self.count;
-        self.m2 += d * (x - self.mean);
-    }
-
-    /// The standard deviation (1 before two values).
-    pub fn std(&self) -> f64 {
-        if self.count < 2.0 {
-            1.0
-        } else {
-            (self.m2 / self.count).sqrt().max(1e-8)
-        }
-    }
-}
-
-/// Where a run stands (checkpoint/state.json).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrainState {
-    pub config: TrainConfig,
-    pub layout: ObsLayout,
-    pub episodes_done: usize,
-    pub log: Vec<EpisodeLog>,
-    /// The discounted return's running statistics (reward normalisation).
-    #[serde(default)]
-    pub return_stat: RunningStat,
-    /// The validations so far, and action 0's scores on the validation cases.
-    #[serde(default)]
-    pub validation: Vec<ValidationRow>,
-    #[serde(default)]
-    pub zero_scores: Vec<f64>,
-    /// The critic targets' running statistics (value normalisation).
-    #[serde(default)]
-    pub value_norm: ValueNorm,
-}
-
-/// What the caller knows about the run, for the card.
-#[derive(Clone, Debug, Default)]
-pub struct RunInfo {
-    /// Controller name for the card (`bilevel-g`, `bilevel-l`, `hlc-g`; empty: the scope's).
-    pub controller: String,
-    pub scenario: String,
-    pub predictor: String,
-    pub command: String,
-    pub env: serde_json::Value,
-}
-
-/// The outcome of [`train`].
-#[derive(Clone, Debug)]
-pub struct Trained {
-    pub card: PolicyCard,
-    pub log: Vec<EpisodeLog>,
-    pub validation: Vec<ValidationRow>,
-    pub resumed: bool,
-}
 
 fn rng_for(seed: u64, episode: usize, stream: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
@@ -445,90 +323,4 @@ pub fn explained_variance(returns: &[f64], values: &[f64]) -> f64 {
     } else {
         f64::NAN
     }
-}
-
-/// The index of the validation with the highest mean paired gain (the first of equals; a gain
-/// that is not a number, as with one case, counts as the lowest).
-pub fn best_index(rows: &[ValidationRow]) -> Option<usize> {
-    let key = |r: &ValidationRow| if r.gain.is_nan() { f64::NEG_INFINITY } else { r.gain };
-    (0..rows.len()).reduce(|b, i| if key(&rows[i]) > key(&rows[b]) { i } else { b })
-}
-
-/// The validation with the highest mean paired gain ([`best_index`]).
-pub fn best_validation(rows: &[ValidationRow]) -> Option<&ValidationRow> {
-    best_index(rows).map(|i| &rows[i])
-}
-
-type Optim = burn::optim::ModuleOptimizer;
-
-fn checkpoint(
-    ck: &Path,
-    agent: &Agent,
-    (opt_a, opt_c): (&Optim, &Optim),
-    baseline: Option<&(Actor, Optim)>,
-    st: &TrainState,
-) -> Result<(), RlError> {
-    let p = ck.join("actor.bpk");
-    write_atomic(&p, &module_bytes(&agent.actor, &p)?)?;
-    let p = ck.join("critic.bpk");
-    write_atomic(&p, &module_bytes(&agent.critic, &p)?)?;
-    let mut optims = vec![(opt_a, "actor_optim.bpk"), (opt_c, "critic_optim.bpk")];
-    if let Some((net, opt_b)) = baseline {
-        let p = ck.join("baseline.bpk");
-        write_atomic(&p, &module_bytes(net, &p)?)?;
-        optims.push((opt_b, "baseline_optim.bpk"));
-    }
-    for (opt, name) in optims {
-        let p = ck.join(name);
-        let bytes = opt.into_bytes().map_err(|e| RlError::Format { path: p.clone(), why: format!("{e:?}") })?;
-        write_atomic(&p, &bytes)?;
-    }
-    // state.json last: a run interrupted before it resumes from the previous episode.
-    write_atomic(&ck.join("state.json"), &serde_json::to_vec_pretty(st).expect("state serialises"))
-}
-
-fn write_policy(
-    out: &Path,
-    cfg: &TrainConfig,
-    st: &TrainState,
-    agent: &Agent,
-    info: &RunInfo,
-) -> Result<PolicyCard, RlError> {
-    let wp = out.join(POLICY);
-    // Once a validation ran, the folder ships the best validated actor, not the last.
-    let best = best_validation(&st.validation);
-    let bytes = match best {
-        Some(_) => read(&out.join("checkpoint").join(BEST))?,
-        None => actor_bytes(&agent.actor, &wp)?,
-    };
-    write_atomic(&wp, &bytes)?;
-    let returns: Vec<f64> = st.log.iter().map(|l| l.episode_return).collect();
-    let last5 = &returns[returns.len().saturating_sub(5)..];
-    let card = PolicyCard {
-        version: crate::store::CARD_VERSION,
-        controller: if info.controller.is_empty() { cfg.scope.controller().into() } else { info.controller.clone() },
-        scope: cfg.scope,
-        layout: st.layout,
-        nets: cfg.nets.clone(),
-        training: cfg.clone(),
-        env: info.env.clone(),
-        scenario: info.scenario.clone(),
-        predictor: info.predictor.clone(),
-        command: info.command.clone(),
-        episodes: st.episodes_done,
-        final_return: returns.last().copied().unwrap_or(f64::NAN),
-        mean_return_last5: if last5.is_empty() { f64::NAN } else { last5.iter().sum::<f64>() / last5.len() as f64 },
-        wall_s: st.log.iter().map(|l| l.wall_s).sum(),
-        sha256: sha256_hex(&bytes),
-        validation: best.cloned(),
-    };
-    write_atomic(&out.join(CARD), &serde_json::to_vec_pretty(&card).expect("card serialises"))?;
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for row in &st.log {
-        w.serialize(row).map_err(|e| RlError::Format { path: out.join("train_log.csv"), why: e.to_string() })?;
-    }
-    let csv_bytes =
-        w.into_inner().map_err(|e| RlError::Format { path: out.join("train_log.csv"), why: e.to_string() })?;
-    write_atomic(&out.join("train_log.csv"), &csv_bytes)?;
-    Ok(card)
 }
