@@ -10,7 +10,6 @@ const MAX_LINES: usize = 450;
 
 /// Files above `MAX_LINES` that are known, with the concept that would split each.
 const LONG_FILES: &[(&str, &str)] = &[
-    ("crates/weave-control/src/mpc/exits.rs", "gap seeking, claims and courtesy in one planner: one file per rule"),
     ("crates/weave-mpc/src/solvers/structured/parse.rs", "the plan of a pattern and the stage reader"),
     ("crates/weave-mpc/src/solvers/structured/mod.rs", "settings, objective helpers, the plan cache and the row loop"),
     ("crates/weave-control/tests/mpc_exits.rs", "scenarios of seeking, claims and courtesy: one test file per rule"),
