@@ -203,10 +203,11 @@ pub fn update(
         RatioKind::Joint => (1, a_len),
     };
     debug_assert_eq!(groups * per_group, a_len);
-    // The advantage of every (sample, group): the sample's own, or with the baseline the
-    // sample's less the other groups' predicted shares (h from before this update's fit).
+    // With the baseline, the advantage of every (sample, group): the sample's less the other
+    // groups' predicted shares (h from before this update's fit); without, the sample's own.
     let adv_scale = crate::action_baseline::scale(batch.advantages);
     let (group_adv, baseline_ev) = match &baseline {
+        None => (Vec::new(), f64::NAN),
         Some(b) => group_advantages(
             agent,
             b.net,
@@ -215,7 +216,6 @@ pub fn update(
             (groups, per_group),
             device,
         ),
-        None => (batch.advantages.iter().flat_map(|&a| std::iter::repeat_n(a, groups)).collect(), f64::NAN),
     };
     let mut idx: Vec<usize> = (0..n).collect();
     let mut sums = UpdateStats::default();
@@ -232,14 +232,21 @@ pub fn update(
             let to_go: Vec<f32> = mb.iter().map(|&i| rollout.to_go[i]).collect();
             let actions: Vec<f32> = mb.iter().flat_map(|&i| rollout.actions[i].iter().copied()).collect();
             let old: Vec<f32> = mb.iter().flat_map(|&i| rollout.log_probs[i].iter().copied()).collect();
-            // Normalised over the minibatch's (sample, group) advantages (without the baseline
-            // each sample's repeated per group: the same mean and spread as the samples').
-            let a_mb: Vec<f64> =
-                mb.iter().flat_map(|&i| group_adv[i * groups..(i + 1) * groups].iter().copied()).collect();
+            // Normalised over the minibatch: over its (sample, group) advantages with the
+            // baseline, over its samples without (then repeated per group; the same mean and
+            // spread, and the sums of the trainings made before the baseline existed).
+            let a_mb: Vec<f64> = match baseline {
+                Some(_) => mb.iter().flat_map(|&i| group_adv[i * groups..(i + 1) * groups].iter().copied()).collect(),
+                None => mb.iter().map(|&i| batch.advantages[i]).collect(),
+            };
             let k = a_mb.len() as f64;
             let mean_a = a_mb.iter().sum::<f64>() / k;
             let std_a = (a_mb.iter().map(|a| (a - mean_a).powi(2)).sum::<f64>() / k).sqrt();
-            let a_norm: Vec<f32> = a_mb.iter().map(|a| ((a - mean_a) / (std_a + 1e-8)) as f32).collect();
+            let per_sample = if baseline.is_some() { 1 } else { groups };
+            let a_norm: Vec<f32> = a_mb
+                .iter()
+                .flat_map(|a| std::iter::repeat_n(((a - mean_a) / (std_a + 1e-8)) as f32, per_sample))
+                .collect();
             let vn = batch.value_norm;
             let r_mb: Vec<f32> = mb.iter().map(|&i| ((batch.returns[i] - vn.shift) / vn.scale) as f32).collect();
 
