@@ -58,7 +58,16 @@ fn gap_closed(cfg: &TrainConfig, steps: usize, out: &Path) -> (f64, f64, Vec<f64
     let (policy, zero, best) = evaluate(&EVAL_SEEDS, steps, |o| p.mean_actions(&[o]));
     if std::env::var("WEAVE_SYNTH_DECOMPOSE").is_ok() {
         // Which part of the optimum the policy has: its per-component fit beside the optimum's.
-        let fit = decompose(&EVAL_SEEDS, steps, |o| p.mean_actions(&[o]));
+        // With the squash the reward sees tanh of the mean.
+        let squash = env.squash;
+        let fit = decompose(&EVAL_SEEDS, steps, |o| {
+            let m = p.mean_actions(&[o]);
+            if squash {
+                m.iter().map(|x| x.tanh()).collect()
+            } else {
+                m
+            }
+        });
         for (j, (f, o)) in fit.iter().zip(optimum_coefficients()).enumerate() {
             println!(
                 "  component {j}: offset {:+.3} (optimum {:+.3}), own slope {:+.3} ({:+.3}), neighbour slope {:+.3} ({:+.3})",
@@ -166,7 +175,9 @@ fn the_default_trainer_closes_most_of_the_gap_to_the_optimum() {
 /// WEAVE_SYNTH_VARIANTS, a comma-separated list of default, legacy, joint, independent, terminal, absolute,
 /// relu, raw, init, lowlr, highlr, loosekl, nokl, fast, local, legacy-local, dense; WEAVE_SYNTH_ALPHA and WEAVE_SYNTH_SIGMA set the
 /// reward's weight and noise, WEAVE_SYNTH_COMMON the share of the noise common to a seed, WEAVE_SYNTH_CLIP the bound the training reward
-/// clips actions to (evaluation keeps 1), WEAVE_SYNTH_VERBOSE prints every update,
+/// clips actions to (evaluation keeps 1), WEAVE_SYNTH_SQUASH makes the reward take tanh of the
+/// action instead of clipping it, WEAVE_SYNTH_CENTRED centres the observation's features,
+/// WEAVE_SYNTH_DECOMPOSE prints the trained means' fit per component, WEAVE_SYNTH_VERBOSE prints every update,
 /// WEAVE_SYNTH_SEEDS the training seeds, default 1,2,3).
 #[test]
 #[ignore]

@@ -66,6 +66,9 @@ pub struct Synthetic {
     pub instance: u64,
     /// The bound the reward clips actions to (1, as the real action's).
     pub clip: f32,
+    /// The reward takes tanh of the action instead of clipping it (false; `WEAVE_SYNTH_SQUASH`
+    /// set: true): what a squashed Gaussian policy would give, as a diagnostic of the bound.
+    pub squash: bool,
     /// Observe the features centred and scaled ((x - 1/2) / 0.3 for d and 1 - d, (x - 0.35) / 0.15
     /// for the count) instead of raw (false; `WEAVE_SYNTH_CENTRED` set: true): a diagnostic of the
     /// observation's scale.
@@ -94,6 +97,7 @@ impl Synthetic {
             clip: 1.0,
             // Read here so that every instance (training, validation, evaluation) agrees.
             centred: std::env::var_os("WEAVE_SYNTH_CENTRED").is_some(),
+            squash: std::env::var_os("WEAVE_SYNTH_SQUASH").is_some(),
             t: 0,
             rng: ChaCha8Rng::seed_from_u64(0),
             own_rng: ChaCha8Rng::seed_from_u64(0),
@@ -168,7 +172,11 @@ impl Synthetic {
     /// The noiseless reward of `action` in the current state.
     pub fn loss(&self, action: &[f32]) -> f64 {
         let opt = self.optimum();
-        let a: Vec<f32> = action.iter().map(|x| x.clamp(-self.clip, self.clip)).collect();
+        let a: Vec<f32> = if self.squash {
+            action.iter().map(|x| x.tanh()).collect()
+        } else {
+            action.iter().map(|x| x.clamp(-self.clip, self.clip)).collect()
+        };
         let own = a.iter().zip(&opt).map(|(x, y)| f64::from(x - y).powi(2)).sum::<f64>() / a.len() as f64;
         let (mut pair, mut pairs) = (0.0, 0usize);
         for l in 0..LANES {
