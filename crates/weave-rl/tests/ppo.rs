@@ -22,6 +22,14 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// A run's log without its wall-clock times (what a resumed run must repeat exactly).
+fn without_times(t: &weave_rl::Trained) -> Vec<weave_rl::EpisodeLog> {
+    t.log
+        .iter()
+        .map(|l| weave_rl::EpisodeLog { wall_s: 0.0, env_s: 0.0, policy_s: 0.0, update_s: 0.0, ..l.clone() })
+        .collect()
+}
+
 fn read(p: &Path) -> Vec<u8> {
     std::fs::read(p).expect("file exists")
 }
@@ -149,14 +157,7 @@ fn an_interrupted_run_resumes_to_the_same_policy() {
     assert!(!first.resumed);
     let t_split = run(&cfg, &split, 16);
     assert!(t_split.resumed);
-    let strip = |t: &weave_rl::Trained| -> Vec<_> {
-        // Everything but the wall-clock times.
-        t.log
-            .iter()
-            .map(|l| weave_rl::EpisodeLog { wall_s: 0.0, env_s: 0.0, policy_s: 0.0, update_s: 0.0, ..l.clone() })
-            .collect()
-    };
-    assert_eq!(strip(&t_whole), strip(&t_split));
+    assert_eq!(without_times(&t_whole), without_times(&t_split));
     assert_eq!(probe_actions(&whole), probe_actions(&split));
     // A checkpoint of other settings is refused, naming the folder.
     let mut other = cfg.clone();
@@ -184,13 +185,7 @@ fn the_action_baseline_resumes_and_learns_the_toys_advantages() {
     run(&cfg(8), &split, 32);
     let t_split = run(&cfg(16), &split, 32);
     assert!(t_split.resumed);
-    let strip = |t: &weave_rl::Trained| -> Vec<_> {
-        t.log
-            .iter()
-            .map(|l| weave_rl::EpisodeLog { wall_s: 0.0, env_s: 0.0, policy_s: 0.0, update_s: 0.0, ..l.clone() })
-            .collect()
-    };
-    assert_eq!(strip(&t_whole), strip(&t_split));
+    assert_eq!(without_times(&t_whole), without_times(&t_split));
     assert_eq!(probe_actions(&whole), probe_actions(&split));
     assert!(split.join("checkpoint/baseline.bpk").exists());
     // One value per update (its two episodes repeat it). h lags the policy by an update, so the
