@@ -21,6 +21,7 @@ use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 
 use crate::agent::{to_vec, Agent};
+use crate::gae::explained_variance;
 use crate::grad_norm::clip_global_norm;
 use crate::nets::Actor;
 
@@ -64,44 +65,28 @@ pub fn scale(advantages: &[f64]) -> f64 {
 }
 
 /// The advantages per (sample, group), row-major [n x groups], of the samples' observations and
-/// noise draws, with the other groups' predicted shares taken out, and the share of the
+/// noise draws (the advantages with their [`scale`]), with the other groups' predicted shares taken out, and the share of the
 /// advantages' variance that h . z explains (before the update: the baseline's fit on data it
 /// has not seen).
 pub fn group_advantages(
     agent: &Agent,
     net: &Actor,
     samples: (&[Vec<f32>], &[Vec<f32>]),
-    advantages: &[f64],
+    (advantages, s): (&[f64], f64),
     (groups, per_group): (usize, usize),
     device: &Device,
 ) -> (Vec<f64>, f64) {
     let (totals, shares) = predicted_shares(agent, net, samples, groups, per_group, device);
-    let s = scale(advantages);
     let mut out = Vec::with_capacity(shares.len());
     for ((&a, &total), row) in advantages.iter().zip(&totals).zip(shares.chunks(groups)) {
         out.extend(row.iter().map(|&own| a - s * (total - own)));
     }
-    let resid: Vec<f64> = advantages.iter().zip(&totals).map(|(a, t)| a - s * t).collect();
-    (out, explained(advantages, &resid))
-}
-
-/// 1 - Var(resid) / Var(a) (NaN when a does not vary).
-fn explained(a: &[f64], resid: &[f64]) -> f64 {
-    let var = |x: &[f64]| {
-        let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
-        x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64
-    };
-    let va = var(a);
-    if va > 0.0 {
-        1.0 - var(resid) / va
-    } else {
-        f64::NAN
-    }
+    let predicted: Vec<f64> = totals.iter().map(|t| s * t).collect();
+    (out, explained_variance(advantages, &predicted))
 }
 
 /// One least-squares step of the baseline on a minibatch: mean (A / scale - h(s) . z)^2 / 2
-/// (`advantages` already divided by the batch's [`scale`]). Returns the loss and the gradient
-/// norm before clipping.
+/// (`advantages` already divided by the batch's [`scale`]).
 #[allow(clippy::too_many_arguments)]
 pub fn fit_step(
     agent: &Agent,
@@ -112,7 +97,7 @@ pub fn fit_step(
     lr: f64,
     max_grad_norm: f64,
     device: &Device,
-) -> (f64, f64) {
+) {
     let m = obs.len();
     let h = agent.means(baseline.net, obs, device);
     let width = h.dims()[1];
@@ -120,9 +105,7 @@ pub fn fit_step(
     let pred = (h * z).sum_dim(1).reshape([m]);
     let target = Tensor::<1>::from_data(TensorData::new(advantages, vec![m]), device);
     let loss = (pred - target).powi_scalar(2).mul_scalar(0.5).mean();
-    let value = f64::from(to_vec(loss.clone())[0]);
     let mut grads = GradientsParams::from_grads(loss.backward(), &*baseline.net);
-    let norm = clip_global_norm(&mut grads, &*baseline.net, max_grad_norm);
+    clip_global_norm(&mut grads, &*baseline.net, max_grad_norm);
     *baseline.net = baseline.optim.step(lr, baseline.net.clone(), grads);
-    (value, norm)
 }

@@ -32,3 +32,18 @@ pub fn gae(
     let ret = adv.iter().zip(values).map(|(a, v)| a + v).collect();
     (adv, ret)
 }
+
+/// 1 - Var(returns - values) / Var(returns) (NaN when the returns do not vary).
+pub fn explained_variance(returns: &[f64], values: &[f64]) -> f64 {
+    let var = |x: &[f64]| {
+        let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
+        x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64
+    };
+    let resid: Vec<f64> = returns.iter().zip(values).map(|(r, v)| r - v).collect();
+    let vr = var(returns);
+    if vr > 0.0 {
+        1.0 - var(&resid) / vr
+    } else {
+        f64::NAN
+    }
+}

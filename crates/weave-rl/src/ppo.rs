@@ -205,14 +205,14 @@ pub fn update(
     debug_assert_eq!(groups * per_group, a_len);
     // With the baseline, the advantage of every (sample, group): the sample's less the other
     // groups' predicted shares (h from before this update's fit); without, the sample's own.
-    let adv_scale = crate::action_baseline::scale(batch.advantages);
+    let adv_scale = if baseline.is_some() { crate::action_baseline::scale(batch.advantages) } else { 1.0 };
     let (group_adv, baseline_ev) = match &baseline {
         None => (Vec::new(), f64::NAN),
         Some(b) => group_advantages(
             agent,
             b.net,
             (&rollout.obs, &rollout.noise),
-            batch.advantages,
+            (batch.advantages, adv_scale),
             (groups, per_group),
             device,
         ),

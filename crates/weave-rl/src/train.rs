@@ -45,6 +45,7 @@ use crate::checkpoint::{checkpoint, write_policy};
 use crate::config::{episode_seed, Pairing, TimeLimit, TrainConfig};
 use crate::environment::{Environment, Progress};
 use crate::error::RlError;
+pub use crate::gae::explained_variance;
 use crate::gae::gae;
 use crate::ppo::{update, values, Batch, Rollout, UpdateStats, ValueScale};
 use crate::rollout::{collect, EpisodePlan};
@@ -307,20 +308,5 @@ pub fn mirror_advantages(a1: &mut [f64], a2: &mut [f64]) {
     for (x, y) in a1.iter_mut().zip(a2.iter_mut()) {
         let d = 0.5 * (*x - *y);
         (*x, *y) = (d, -d);
-    }
-}
-
-/// 1 - Var(returns - values) / Var(returns) (NaN when the returns do not vary).
-pub fn explained_variance(returns: &[f64], values: &[f64]) -> f64 {
-    let var = |x: &[f64]| {
-        let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
-        x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64
-    };
-    let resid: Vec<f64> = returns.iter().zip(values).map(|(r, v)| r - v).collect();
-    let vr = var(returns);
-    if vr > 0.0 {
-        1.0 - var(&resid) / vr
-    } else {
-        f64::NAN
     }
 }
