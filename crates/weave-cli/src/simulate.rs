@@ -14,11 +14,12 @@ pub struct SimulateArgs {
     /// Scenario TOML file (default: the built-in Basel scenario).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Controller of the CAVs (hdm, hlc-l, hlc-g, mpc, bilevel-g, bilevel-l).
+    /// Controller of the CAVs (hdm, hlc-l, hlc-g, mpc, bilevel-g, bilevel-l, mpc-tuned).
     #[arg(long, default_value = "hdm")]
     pub controller: weave_control::ControllerKind,
-    /// Policy folder of `--controller bilevel-g|bilevel-l|hlc-g` (from `weave train upper`; default
-    /// the shipped policy, compiled in from crates/weave-experiments/models/<controller>).
+    /// Policy folder of `--controller bilevel-g|bilevel-l|hlc-g` (from `weave train upper`), or
+    /// the tuned weights' folder of `mpc-tuned` (`weights.toml` and `tune.toml` of `weave study
+    /// tune-mpc`); default the shipped one, compiled in from crates/weave-experiments/models/<controller>.
     #[arg(long)]
     pub policy: Option<PathBuf>,
     /// HV trajectory predictor of the MPC: evolve (the shipped model), cv (constant velocity).

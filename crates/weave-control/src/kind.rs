@@ -15,6 +15,9 @@ pub enum ControllerKind {
     HlcG,
     /// The lower-level MPC with the conventional weights.
     Mpc,
+    /// The MPC with constant weights tuned per CAV share by a black-box search (`weave study
+    /// tune-mpc`), applied inside the weaving zone as an upper level applies its weights.
+    MpcTuned,
     /// The MPC with per-cell weights from a policy that sees a local window of cells.
     BiLevelL,
     /// The MPC with per-cell weights from a policy that sees the whole zone.
@@ -22,17 +25,18 @@ pub enum ControllerKind {
 }
 
 impl ControllerKind {
-    /// In the paper's order of expected performance (HDM worst).
-    pub const ALL: [ControllerKind; 6] = [
+    /// The paper's six in its order of expected performance (HDM worst), then the tuned MPC.
+    pub const ALL: [ControllerKind; 7] = [
         ControllerKind::Hdm,
         ControllerKind::HlcL,
         ControllerKind::HlcG,
         ControllerKind::Mpc,
         ControllerKind::BiLevelL,
         ControllerKind::BiLevelG,
+        ControllerKind::MpcTuned,
     ];
 
-    /// The name (`hdm`, `hlc-l`, `hlc-g`, `mpc`, `bilevel-l`, `bilevel-g`).
+    /// The name (`hdm`, `hlc-l`, `hlc-g`, `mpc`, `bilevel-l`, `bilevel-g`, `mpc-tuned`).
     pub fn name(self) -> &'static str {
         match self {
             ControllerKind::Hdm => "hdm",
@@ -41,12 +45,16 @@ impl ControllerKind {
             ControllerKind::Mpc => "mpc",
             ControllerKind::BiLevelL => "bilevel-l",
             ControllerKind::BiLevelG => "bilevel-g",
+            ControllerKind::MpcTuned => "mpc-tuned",
         }
     }
 
     /// Whether the lower level is the MPC (which needs an HV trajectory predictor).
     pub fn uses_mpc(self) -> bool {
-        matches!(self, ControllerKind::Mpc | ControllerKind::BiLevelL | ControllerKind::BiLevelG)
+        matches!(
+            self,
+            ControllerKind::Mpc | ControllerKind::BiLevelL | ControllerKind::BiLevelG | ControllerKind::MpcTuned
+        )
     }
 
     /// Whether a trained upper level sets the lower level's parameters (a policy is needed).

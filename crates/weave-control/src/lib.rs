@@ -74,5 +74,9 @@ pub fn build_from(
             "controller `{kind}` needs a trained policy: build it with `weave_experiments::setup::build_controller` \
              (`weave simulate --controller {kind} --policy DIR`)"
         )),
+        ControllerKind::MpcTuned => Err(format!(
+            "controller `{kind}` needs its tuned weights: build it with `weave_experiments::setup::build_controller` \
+             (`weave simulate --controller {kind}`)"
+        )),
     }
 }

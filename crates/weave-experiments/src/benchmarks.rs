@@ -22,11 +22,24 @@ pub enum Benchmark {
     Mpc,
     BiLevelL,
     BiLevelG,
+    MpcTuned,
 }
 
 impl Benchmark {
-    /// In the paper's order of expected performance (HDM worst).
-    pub const ALL: [Benchmark; 6] =
+    /// The paper's six in its order of expected performance (HDM worst), then the tuned MPC
+    /// (not the paper's: the best constant weights per CAV share, [`crate::tuned_mpc`]).
+    pub const ALL: [Benchmark; 7] = [
+        Benchmark::Hdm,
+        Benchmark::HlcL,
+        Benchmark::HlcG,
+        Benchmark::Mpc,
+        Benchmark::BiLevelL,
+        Benchmark::BiLevelG,
+        Benchmark::MpcTuned,
+    ];
+
+    /// The paper's six, in its order of expected performance (the ordering check's).
+    pub const PAPER: [Benchmark; 6] =
         [Benchmark::Hdm, Benchmark::HlcL, Benchmark::HlcG, Benchmark::Mpc, Benchmark::BiLevelL, Benchmark::BiLevelG];
 
     /// The name in experiment files and run folders.
@@ -38,6 +51,7 @@ impl Benchmark {
             Benchmark::Mpc => "mpc",
             Benchmark::BiLevelL => "bi-level-l",
             Benchmark::BiLevelG => "bi-level-g",
+            Benchmark::MpcTuned => "mpc-tuned",
         }
     }
 
@@ -50,6 +64,7 @@ impl Benchmark {
             Benchmark::Mpc => ControllerKind::Mpc,
             Benchmark::BiLevelL => ControllerKind::BiLevelL,
             Benchmark::BiLevelG => ControllerKind::BiLevelG,
+            Benchmark::MpcTuned => ControllerKind::MpcTuned,
         }
     }
 
@@ -74,6 +89,7 @@ impl Benchmark {
             Benchmark::Mpc => "MPC",
             Benchmark::BiLevelL => "Bi-Level-L",
             Benchmark::BiLevelG => "Bi-Level-G",
+            Benchmark::MpcTuned => "MPC-tuned",
         }
     }
 
@@ -95,10 +111,18 @@ impl Benchmark {
                     Some("needs a shipped policy (`weave train upper`; none shipped yet)")
                 }
             }
+            Benchmark::MpcTuned => {
+                if crate::tuned_mpc::TunedMpc::is_shipped() {
+                    None
+                } else {
+                    Some("needs shipped tuned weights (`weave study tune-mpc`; none shipped yet)")
+                }
+            }
         }
     }
 
-    /// Position in the paper's ordering (HDM < HLC-L < HLC-G < MPC < Bi-Level-L < Bi-Level-G).
+    /// Position in the paper's ordering (HDM < HLC-L < HLC-G < MPC < Bi-Level-L < Bi-Level-G),
+    /// the tuned MPC after them (also its colour in the charts).
     pub fn rank(self) -> usize {
         Self::ALL.iter().position(|&b| b == self).expect("in ALL")
     }

@@ -78,7 +78,7 @@ pub fn cell_text(d: &Paired, m: &Measure) -> String {
 /// reads `A < B` (B's interval above A's), `A ~ B` (a tie), `A > B` (the ordering broken) or,
 /// with one seed, the two values. Returns whether no pair breaks it and the pairs' texts.
 pub fn ordering(results: &[RunResult], p: f64, key: &str, digits: usize) -> (bool, Vec<String>) {
-    let mut ran: Vec<(Benchmark, f64)> = Benchmark::ALL
+    let mut ran: Vec<(Benchmark, f64)> = Benchmark::PAPER
         .into_iter()
         .map(|b| (b, if b == Benchmark::Hdm { 0.0 } else { p }))
         .filter(|&(b, q)| per_seed(results, b, q, key).iter().any(|x| x.1.is_finite()))

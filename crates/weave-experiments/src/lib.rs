@@ -20,6 +20,8 @@
 //! | [`leverage`] | (`weave study leverage`, not part of the reproduction) | constant MPC weights against the conventional ones, paired over seeds, with the noise floor and a heat map |
 //! | [`tuning`] | (`weave study tune-mpc`) | the best constant weights per CAV share by the cross-entropy method, confirmed on held-out seeds |
 //!
+//! [`tuned_mpc`] builds the `mpc-tuned` benchmark from the search's winners.
+//!
 //! Benchmarks that this build cannot run yet (those that need the upper-level PPO) appear in
 //! every table as "not built" ([`benchmarks::Benchmark::not_built`]).
 
@@ -50,6 +52,7 @@ pub mod spec;
 /// The paired statistics live in the simulator crate (the trainer's validation uses them too).
 pub use weave_sim::stats;
 pub mod timespace;
+pub mod tuned_mpc;
 pub mod tuning;
 
 pub use benchmarks::Benchmark;

@@ -124,6 +124,11 @@ impl Runner {
         } else if matches!(r.benchmark.kind(), ControllerKind::HlcL | ControllerKind::HlcG) {
             lines.push(format!("hlc = {}", toml_sha(&r.settings.hlc, r)?));
         }
+        if r.benchmark.kind() == ControllerKind::MpcTuned {
+            let (weights, settings) = crate::tuned_mpc::TunedMpc::shipped_texts()
+                .ok_or_else(|| ExperimentError::Run { run: r.key(), why: "no tuned MPC weights are shipped".into() })?;
+            lines.push(format!("tuned = {} {}", sha(weights.as_bytes()), sha(settings.as_bytes())));
+        }
         let bilevel = r.benchmark.kind().has_upper();
         let policy = if bilevel { self.policy_dir(r)? } else { None };
         if bilevel {

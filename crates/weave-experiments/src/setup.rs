@@ -151,7 +151,8 @@ pub struct ControllerSource<'a> {
     /// `evolve` (default the shipped one).
     pub predictor: &'a str,
     pub predictor_model: Option<&'a Path>,
-    /// The policy folder of a controller with an upper level (default the shipped one).
+    /// The policy folder of a controller with an upper level, or the tuned set's folder of
+    /// `mpc-tuned` ([`crate::tuned_mpc`]); default the shipped one.
     pub policy: Option<&'a Path>,
     /// The QP solver of the MPC under a trained upper level (default the card's).
     pub solver: Option<weave_mpc::SolverKind>,
@@ -171,7 +172,13 @@ pub fn build_controller(
     } else {
         Box::new(weave_control::ConstantVelocity)
     };
-    if kind.has_upper() {
+    if kind == ControllerKind::MpcTuned {
+        let tuned = match source.policy {
+            Some(dir) => crate::tuned_mpc::TunedMpc::from_dir(dir)?,
+            None => crate::tuned_mpc::TunedMpc::shipped()?,
+        };
+        tuned.controller(predictor, source.solver, spec)
+    } else if kind.has_upper() {
         bilevel(kind, source.solver, predictor, spec, source.policy)
     } else {
         Ok((controller(kind, source.settings, predictor, &spec)?, spec))

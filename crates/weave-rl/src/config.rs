@@ -32,7 +32,7 @@ impl Scope {
         match kind {
             K::BiLevelG | K::HlcG => Some(Scope::Global),
             K::BiLevelL => Some(Scope::Local { window: DEFAULT_WINDOW }),
-            K::Hdm | K::HlcL | K::Mpc => None,
+            K::Hdm | K::HlcL | K::Mpc | K::MpcTuned => None,
         }
     }
 }
@@ -180,6 +180,16 @@ pub struct PpoConfig {
     /// optimises a reward smoothed over clipped draws, whose optimum lies off the true one
     /// near the bounds. A falling spread shrinks that bias as the policy settles.
     pub final_std_factor: f64,
+    /// The exploration noise of each component is narrowed near the action's bound (0: off):
+    /// its spread is min(sigma, (B - |mu|) / margin), at least a tenth of sigma
+    /// ([`crate::rollout::bound_taper`]), so that the bound B = weave_control::upper::ACTION_BOUND
+    /// lies `margin` spreads beyond the mean and few draws are clipped. A draw beyond the bound acts
+    /// as the bound, so with a constant spread the trained mean optimises the reward smoothed
+    /// over clipped draws, whose optimum lies outward of the true one (1-d quadratic, sigma
+    /// e^-1: an optimum at 0.7 is learnt at 0.98); with the spread tapered, and held fixed in the
+    /// update as the rollout drew it, the mean's fixed point is the optimum's (0.708 at margin 2,
+    /// 0.700 at 3).
+    pub noise_bound_margin: f64,
 }
 
 impl Default for PpoConfig {
@@ -208,6 +218,7 @@ impl Default for PpoConfig {
             pairing: Pairing::Mirrored,
             action_baseline: false,
             final_std_factor: 1.0,
+            noise_bound_margin: 0.0,
         }
     }
 }
@@ -231,6 +242,7 @@ impl PpoConfig {
             pairing: Pairing::Independent,
             action_baseline: false,
             final_std_factor: 1.0,
+            noise_bound_margin: 0.0,
             gae_lambda: 0.95,
             critic_lr: 3e-4,
             ..Self::default()
@@ -380,6 +392,9 @@ impl TrainConfig {
         }
         if !(p.final_std_factor.is_finite() && p.final_std_factor > 0.0 && p.final_std_factor <= 1.0) {
             return bad("ppo.final_std_factor", format!("{} must be in (0, 1]", p.final_std_factor));
+        }
+        if !(p.noise_bound_margin.is_finite() && p.noise_bound_margin >= 0.0) {
+            return bad("ppo.noise_bound_margin", format!("{} must be a non-negative number", p.noise_bound_margin));
         }
         if p.noise_hold_steps == 0 {
             return bad("ppo.noise_hold_steps", "must be at least 1".into());

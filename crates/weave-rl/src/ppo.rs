@@ -44,6 +44,9 @@ pub struct Rollout {
     /// The standard normal draws z of the actions (action = mean + exp(log_std) z), for the
     /// action-dependent baseline.
     pub noise: Vec<Vec<f32>>,
+    /// Per-component shifts of the log-std the rollout drew with (`ppo.noise_bound_margin`'s
+    /// taper near the bound, fixed data in the update); empty without the taper.
+    pub log_std_offsets: Vec<Vec<f32>>,
     /// Rewards as the learner sees them (normalised when `normalise_rewards`).
     pub rewards: Vec<f64>,
     pub dones: Vec<bool>,
@@ -59,6 +62,7 @@ impl Rollout {
         self.actions.extend_from_slice(&other.actions);
         self.log_probs.extend_from_slice(&other.log_probs);
         self.noise.extend_from_slice(&other.noise);
+        self.log_std_offsets.extend_from_slice(&other.log_std_offsets);
         self.rewards.extend_from_slice(&other.rewards);
         self.dones.extend_from_slice(&other.dones);
         self.terms.extend_from_slice(&other.terms);
@@ -272,16 +276,26 @@ pub fn update(
             let mean = agent.means(&agent.actor, &obs, device);
             let log_std = agent.log_std(&agent.actor).add_scalar(batch.log_std_shift);
             let act = t2(actions, [m, a_len], device);
-            let z = (act - mean) / log_std.clone().exp().unsqueeze_dim::<2>(0);
-            let logp: Tensor<2> =
-                (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone().unsqueeze_dim::<2>(0)).sub_scalar(0.5 * LN_2PI);
+            // Each sample's log-std: the net's (plus the schedule's shift) for every component,
+            // plus the taper's offsets where the rollout narrowed the noise near the bound.
+            let (logp, entropy): (Tensor<2>, Tensor<1>) = if rollout.log_std_offsets.is_empty() {
+                let z = (act - mean) / log_std.clone().exp().unsqueeze_dim::<2>(0);
+                let logp = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone().unsqueeze_dim::<2>(0))
+                    .sub_scalar(0.5 * LN_2PI);
+                (logp, log_std.mean().add_scalar(0.5 * (1.0 + LN_2PI)))
+            } else {
+                let off: Vec<f32> = mb.iter().flat_map(|&i| rollout.log_std_offsets[i].iter().copied()).collect();
+                let ls = log_std.unsqueeze_dim::<2>(0) + t2(off, [m, a_len], device);
+                let z = (act - mean) / ls.clone().exp();
+                let logp = (z.powi_scalar(2).mul_scalar(-0.5) - ls.clone()).sub_scalar(0.5 * LN_2PI);
+                (logp, ls.mean().add_scalar(0.5 * (1.0 + LN_2PI)))
+            };
             let log_ratio: Tensor<2> =
                 (logp - t2(old, [m, a_len], device)).reshape([m, groups, per_group]).sum_dim(2).reshape([m, groups]);
             let ratio = log_ratio.clone().exp();
             let adv_t = t2(a_norm, [m, groups], device);
             let surr =
                 (ratio.clone() * adv_t.clone()).min_pair(ratio.clone().clamp(1.0 - cfg.clip, 1.0 + cfg.clip) * adv_t);
-            let entropy = log_std.mean().add_scalar(0.5 * (1.0 + LN_2PI));
             let loss_a = surr.mean().neg() - entropy.clone().mul_scalar(cfg.entropy_coef);
             let lr = to_vec(log_ratio);
             // The KL of the whole action per sample: the per-group estimates summed over the

@@ -13,6 +13,8 @@ use burn::module::Module;
 use burn::prelude::*;
 use rand_chacha::ChaCha8Rng;
 
+use weave_control::upper::ACTION_BOUND;
+
 use crate::agent::{to_vec, Agent};
 use crate::environment::{Environment, Progress};
 use crate::error::RlError;
@@ -28,6 +30,32 @@ pub struct EpisodePlan {
     pub mirror: bool,
     /// Added to the actor's log-std for the exploration noise (`ppo.final_std_factor`'s schedule).
     pub log_std_shift: f64,
+}
+
+/// How a rollout explores: the hold of a noise draw and the taper near the bound
+/// (`ppo.noise_hold_steps`, `ppo.noise_bound_margin`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Exploration {
+    pub hold_steps: usize,
+    pub bound_margin: f64,
+}
+
+/// The smallest spread the taper leaves, as a share of the policy's: a mean at or beyond the
+/// bound keeps some noise, so that its draws can still find the way back.
+const TAPER_FLOOR: f64 = 0.1;
+
+/// The taper's log-std offsets, ln min(1, max(TAPER_FLOOR, (B - |mu|) / (margin sigma))) per
+/// component (B = [`ACTION_BOUND`]; `ppo.noise_bound_margin`): the spread that puts the bound
+/// `margin` spreads beyond the mean, never wider than the policy's.
+pub fn bound_taper(mean: &[f32], log_std: &[f32], margin: f64) -> Vec<f32> {
+    mean.iter()
+        .zip(log_std)
+        .map(|(&m, &ls)| {
+            let room = ACTION_BOUND - f64::from(m).abs();
+            let share = (room / (margin * f64::from(ls).exp())).clamp(TAPER_FLOOR, 1.0);
+            share.ln() as f32
+        })
+        .collect()
 }
 
 /// One finished episode.
@@ -58,7 +86,7 @@ pub fn run_episode(
     env: &mut dyn Environment,
     agent: &Agent,
     mut plan: EpisodePlan,
-    noise_hold_steps: usize,
+    explore: Exploration,
     episodes: usize,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Episode, RlError> {
@@ -78,13 +106,20 @@ pub fn run_episode(
         // The exploration noise is drawn afresh every `noise_hold_steps` steps and held in
         // between: a perturbation of the weights that lasts long enough for the traffic to
         // answer it.
-        if roll.obs.len() % noise_hold_steps == 0 {
+        if roll.obs.len() % explore.hold_steps == 0 {
             z = draw_noise(mean.len(), &mut plan.noise);
             if plan.mirror {
                 z.iter_mut().for_each(|x| *x = -*x);
             }
         }
-        let (action, logp) = perturb(&mean, &log_std, &z);
+        let (action, logp) = if explore.bound_margin > 0.0 {
+            let off = bound_taper(&mean, &log_std, explore.bound_margin);
+            let ls: Vec<f32> = log_std.iter().zip(&off).map(|(l, o)| l + o).collect();
+            roll.log_std_offsets.push(off);
+            perturb(&mean, &ls, &z)
+        } else {
+            perturb(&mean, &log_std, &z)
+        };
         policy_s += t_policy.elapsed().as_secs_f64();
         let t_env = Instant::now();
         let tr = env.step(&action)?;
@@ -166,15 +201,10 @@ pub fn collect(
     envs: &mut [&mut (dyn Environment + Send)],
     agent: &Agent,
     plans: Vec<EpisodePlan>,
-    noise_hold_steps: usize,
+    explore: Exploration,
     episodes: usize,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Vec<Episode>, RlError> {
     let policy = inference_copy(agent);
-    on_envs(
-        envs,
-        plans,
-        |env, plan, report| run_episode(env, &policy, plan, noise_hold_steps, episodes, report),
-        progress,
-    )
+    on_envs(envs, plans, |env, plan, report| run_episode(env, &policy, plan, explore, episodes, report), progress)
 }

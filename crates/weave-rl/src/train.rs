@@ -48,7 +48,7 @@ use crate::error::RlError;
 pub use crate::gae::explained_variance;
 use crate::gae::gae;
 use crate::ppo::{update, values, Batch, Rollout, UpdateStats, ValueScale};
-use crate::rollout::{collect, EpisodePlan};
+use crate::rollout::{collect, EpisodePlan, Exploration};
 pub use crate::run_state::{EpisodeLog, RunInfo, RunningStat, TrainState, Trained};
 use crate::store::{actor_bytes, io, load_module, read, write_atomic};
 use crate::validation::{validate, write_csv};
@@ -177,7 +177,8 @@ pub fn train(
             .collect();
         let last_return = st.log.last().map(|l| l.episode_return);
         let mut report = |p: Progress| progress(Progress { last_return, ..p });
-        let mut episodes = collect(envs, &agent, plans, cfg.ppo.noise_hold_steps, cfg.episodes, &mut report)?;
+        let explore = Exploration { hold_steps: cfg.ppo.noise_hold_steps, bound_margin: cfg.ppo.noise_bound_margin };
+        let mut episodes = collect(envs, &agent, plans, explore, cfg.episodes, &mut report)?;
 
         let t_update = Instant::now();
         // Reward scaling by the running spread of the discounted return, this update's

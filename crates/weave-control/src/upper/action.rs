@@ -1,5 +1,9 @@
 //! A malformed action: the check every per-cell table runs before it reads an action, and its
-//! error naming the index, the cell and the component.
+//! error naming the index, the cell and the component, and the bound every component acts within.
+
+/// Every action component acts clipped to [-ACTION_BOUND, ACTION_BOUND] (a weight's 10^(+-1),
+/// a lever's full range): a value beyond it acts as the bound.
+pub const ACTION_BOUND: f64 = 1.0;
 
 /// A bad action: wrong length or a component that is not a number.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

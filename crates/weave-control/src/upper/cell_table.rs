@@ -11,7 +11,7 @@
 
 use weave_sim::Road;
 
-use super::action::{check_action, ActionError};
+use super::action::{check_action, ActionError, ACTION_BOUND};
 
 /// A set of N positive numbers that an action can scale, component by component.
 pub trait CellValues<const N: usize>: Copy {
@@ -43,7 +43,7 @@ impl<T: CellValues<N>, const N: usize> CellTable<T, N> {
             .chunks_exact(N)
             .map(|a| {
                 T::from_components(std::array::from_fn(|j| {
-                    b[j] * 10f64.powf(T::DECADES[j] * f64::from(a[j]).clamp(-1.0, 1.0))
+                    b[j] * 10f64.powf(T::DECADES[j] * f64::from(a[j]).clamp(-ACTION_BOUND, ACTION_BOUND))
                 }))
             })
             .collect();

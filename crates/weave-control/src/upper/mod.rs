@@ -27,6 +27,7 @@ pub mod policy;
 pub mod traffic;
 pub mod weights;
 
+pub use action::ACTION_BOUND;
 pub use bilevel::{BiLevelController, LowerLevel};
 pub use cell_table::{CellTable, CellValues};
 pub use hlc_params::{CellHlcParams, HLC_PARAMS_PER_CELL, HLC_PARAM_DECADES, HLC_PARAM_NAMES};

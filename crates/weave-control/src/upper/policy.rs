@@ -16,19 +16,26 @@ pub trait WeightPolicy: Send {
 /// the upper level's machinery.
 #[derive(Clone, Debug)]
 pub struct FixedWeights {
+    name: String,
     action: Vec<f32>,
 }
 
 impl FixedWeights {
     /// The conventional weights for `cells` cells.
     pub fn conventional(cells: usize) -> Self {
-        Self { action: vec![0.0; cells * super::WEIGHTS_PER_CELL] }
+        Self { name: "conventional".into(), action: vec![0.0; cells * super::WEIGHTS_PER_CELL] }
+    }
+
+    /// The same components `per_cell` in each of `cells` cells (a constant action such as the
+    /// tuned MPC's), reported as `name`.
+    pub fn tiled(name: &str, cells: usize, per_cell: &[f32]) -> Self {
+        Self { name: name.into(), action: per_cell.iter().copied().cycle().take(cells * per_cell.len()).collect() }
     }
 }
 
 impl WeightPolicy for FixedWeights {
     fn name(&self) -> &str {
-        "conventional"
+        &self.name
     }
 
     fn act(&mut self, _observation: &[f32]) -> Vec<f32> {

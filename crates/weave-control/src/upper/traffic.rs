@@ -14,7 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::action::{check_action, ActionError};
+use super::action::{check_action, ActionError, ACTION_BOUND};
 use super::weights::{WEIGHTS_PER_CELL, WEIGHT_NAMES};
 
 /// What the upper level's action sets per cell (`UpperConfig::action`).
@@ -78,7 +78,7 @@ impl TrafficLevers {
 
     /// The levers of one cell's three action components (module docs).
     pub fn from_components(a: [f32; TRAFFIC_LEVERS_PER_CELL]) -> Self {
-        let c = |x: f32| f64::from(x).clamp(-1.0, 1.0);
+        let c = |x: f32| f64::from(x).clamp(-ACTION_BOUND, ACTION_BOUND);
         TrafficLevers {
             courtesy: 1.0 + c(a[0]),
             speed: 10f64.powf(SPEED_DECADES * c(a[1])),

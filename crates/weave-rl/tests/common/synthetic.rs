@@ -73,6 +73,14 @@ pub struct Synthetic {
     /// for the count) instead of raw (false; `WEAVE_SYNTH_CENTRED` set: true): a diagnostic of the
     /// observation's scale.
     pub centred: bool,
+    /// Steps over which an action's loss reaches the reward (1: at once). With D > 1 the reward of
+    /// step t carries the mean loss of the actions of steps t - D + 1 ... t, each of its own
+    /// state, as a change of the MPC weights reaches the flow and the misses over the next tens of
+    /// seconds; the optimum stays a*(s_t) (the losses do not interact), and the credit of an
+    /// action spans D steps (`WEAVE_SYNTH_DELAY`).
+    pub delay: usize,
+    /// The losses of the last `delay` actions, newest first.
+    pending: Vec<f64>,
     t: usize,
     rng: ChaCha8Rng,
     own_rng: ChaCha8Rng,
@@ -98,6 +106,10 @@ impl Synthetic {
             // Read here so that every instance (training, validation, evaluation) agrees.
             centred: std::env::var_os("WEAVE_SYNTH_CENTRED").is_some(),
             squash: std::env::var_os("WEAVE_SYNTH_SQUASH").is_some(),
+            delay: std::env::var("WEAVE_SYNTH_DELAY")
+                .ok()
+                .map_or(1, |v| v.parse().expect("WEAVE_SYNTH_DELAY: a step count")),
+            pending: Vec::new(),
             t: 0,
             rng: ChaCha8Rng::seed_from_u64(0),
             own_rng: ChaCha8Rng::seed_from_u64(0),
@@ -211,6 +223,7 @@ impl Environment for Synthetic {
         self.own_rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (self.instance + 1));
         self.t = 0;
         self.score = 0.0;
+        self.pending.clear();
         self.pen = penetration as f32;
         for l in 0..LANES {
             self.phase[l] = self.rng.random_range(0.0..1.0);
@@ -229,7 +242,10 @@ impl Environment for Synthetic {
         let level = d.iter().map(|&x| f64::from(x)).sum::<f64>() / d.len() as f64;
         let loss = self.loss(action);
         self.score -= self.alpha * loss;
-        let reward = -self.alpha * loss - self.beta * level + self.sigma * noise;
+        self.pending.insert(0, loss);
+        self.pending.truncate(self.delay.max(1));
+        let felt = self.pending.iter().sum::<f64>() / self.delay.max(1) as f64;
+        let reward = -self.alpha * felt - self.beta * level + self.sigma * noise;
         self.t += 1;
         let next = self.state();
         self.history.insert(0, next);
