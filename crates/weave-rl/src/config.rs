@@ -180,7 +180,7 @@ pub struct PpoConfig {
     /// optimises a reward smoothed over clipped draws, whose optimum lies off the true one
     /// near the bounds. A falling spread shrinks that bias as the policy settles.
     pub final_std_factor: f64,
-    /// The exploration noise of each component is narrowed near the action's bound (0: off):
+    /// The exploration noise of each component is narrowed near the action's bound (2; 0: off):
     /// its spread is min(sigma, (B - |mu|) / margin), at least a tenth of sigma
     /// ([`crate::rollout::bound_taper`]), so that the bound B = weave_control::upper::ACTION_BOUND
     /// lies `margin` spreads beyond the mean and few draws are clipped. A draw beyond the bound acts
@@ -188,7 +188,9 @@ pub struct PpoConfig {
     /// over clipped draws, whose optimum lies outward of the true one (1-d quadratic, sigma
     /// e^-1: an optimum at 0.7 is learnt at 0.98); with the spread tapered, and held fixed in the
     /// update as the rollout drew it, the mean's fixed point is the optimum's (0.708 at margin 2,
-    /// 0.700 at 3).
+    /// 0.700 at 3). On the synthetic env, 200 episodes, training seeds 1-3: 0.852 / 0.850 / 0.857
+    /// of the gap at margin 2 against 0.828 / 0.795 / 0.802 without (3: 0.829 on seed 1, the
+    /// narrower noise learning the slopes more slowly).
     pub noise_bound_margin: f64,
 }
 
@@ -218,7 +220,7 @@ impl Default for PpoConfig {
             pairing: Pairing::Mirrored,
             action_baseline: false,
             final_std_factor: 1.0,
-            noise_bound_margin: 0.0,
+            noise_bound_margin: 2.0,
         }
     }
 }

@@ -98,6 +98,38 @@ pub fn log_prob(mean: &[f32], log_std: &[f32], action: &[f32]) -> f64 {
         .sum()
 }
 
+/// The per-component log densities of the actions of samples `mb` of `rollout` under `agent`'s
+/// policy ([m, action components]), and its entropy per component: each sample's log-std is the
+/// net's plus `log_std_shift` (`ppo.final_std_factor`'s schedule) plus the taper's offsets the
+/// rollout drew with (`ppo.noise_bound_margin`). Under the policy that drew the rollout they are
+/// the rollout's own `log_probs`, so that every ratio starts at 1.
+pub fn log_densities(
+    agent: &Agent,
+    rollout: &Rollout,
+    mb: &[usize],
+    log_std_shift: f64,
+    device: &Device,
+) -> (Tensor<2>, Tensor<1>) {
+    let m = mb.len();
+    let a_len = rollout.actions.first().map_or(0, Vec::len);
+    let obs: Vec<&[f32]> = mb.iter().map(|&i| rollout.obs[i].as_slice()).collect();
+    let mean = agent.means(&agent.actor, &obs, device);
+    let log_std = agent.log_std(&agent.actor).add_scalar(log_std_shift);
+    let actions: Vec<f32> = mb.iter().flat_map(|&i| rollout.actions[i].iter().copied()).collect();
+    let act = t2(actions, [m, a_len], device);
+    if rollout.log_std_offsets.is_empty() {
+        let z = (act - mean) / log_std.clone().exp().unsqueeze_dim::<2>(0);
+        let logp = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone().unsqueeze_dim::<2>(0)).sub_scalar(0.5 * LN_2PI);
+        (logp, log_std.mean().add_scalar(0.5 * (1.0 + LN_2PI)))
+    } else {
+        let off: Vec<f32> = mb.iter().flat_map(|&i| rollout.log_std_offsets[i].iter().copied()).collect();
+        let ls = log_std.unsqueeze_dim::<2>(0) + t2(off, [m, a_len], device);
+        let z = (act - mean) / ls.clone().exp();
+        let logp = (z.powi_scalar(2).mul_scalar(-0.5) - ls.clone()).sub_scalar(0.5 * LN_2PI);
+        (logp, ls.mean().add_scalar(0.5 * (1.0 + LN_2PI)))
+    }
+}
+
 /// Means of one update.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct UpdateStats {
@@ -234,7 +266,6 @@ pub fn update(
             let m = mb.len();
             let obs: Vec<&[f32]> = mb.iter().map(|&i| rollout.obs[i].as_slice()).collect();
             let to_go: Vec<f32> = mb.iter().map(|&i| rollout.to_go[i]).collect();
-            let actions: Vec<f32> = mb.iter().flat_map(|&i| rollout.actions[i].iter().copied()).collect();
             let old: Vec<f32> = mb.iter().flat_map(|&i| rollout.log_probs[i].iter().copied()).collect();
             // Normalised over the minibatch: over its (sample, group) advantages with the
             // baseline, over its samples without (then repeated per group; the same mean and
@@ -273,23 +304,7 @@ pub fn update(
             }
 
             // Actor.
-            let mean = agent.means(&agent.actor, &obs, device);
-            let log_std = agent.log_std(&agent.actor).add_scalar(batch.log_std_shift);
-            let act = t2(actions, [m, a_len], device);
-            // Each sample's log-std: the net's (plus the schedule's shift) for every component,
-            // plus the taper's offsets where the rollout narrowed the noise near the bound.
-            let (logp, entropy): (Tensor<2>, Tensor<1>) = if rollout.log_std_offsets.is_empty() {
-                let z = (act - mean) / log_std.clone().exp().unsqueeze_dim::<2>(0);
-                let logp = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone().unsqueeze_dim::<2>(0))
-                    .sub_scalar(0.5 * LN_2PI);
-                (logp, log_std.mean().add_scalar(0.5 * (1.0 + LN_2PI)))
-            } else {
-                let off: Vec<f32> = mb.iter().flat_map(|&i| rollout.log_std_offsets[i].iter().copied()).collect();
-                let ls = log_std.unsqueeze_dim::<2>(0) + t2(off, [m, a_len], device);
-                let z = (act - mean) / ls.clone().exp();
-                let logp = (z.powi_scalar(2).mul_scalar(-0.5) - ls.clone()).sub_scalar(0.5 * LN_2PI);
-                (logp, ls.mean().add_scalar(0.5 * (1.0 + LN_2PI)))
-            };
+            let (logp, entropy) = log_densities(agent, rollout, mb, batch.log_std_shift, device);
             let log_ratio: Tensor<2> =
                 (logp - t2(old, [m, a_len], device)).reshape([m, groups, per_group]).sum_dim(2).reshape([m, groups]);
             let ratio = log_ratio.clone().exp();

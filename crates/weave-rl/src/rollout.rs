@@ -208,3 +208,24 @@ pub fn collect(
     let policy = inference_copy(agent);
     on_envs(envs, plans, |env, plan, report| run_episode(env, &policy, plan, explore, episodes, report), progress)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_taper_narrows_the_noise_only_near_the_bound_and_keeps_a_floor() {
+        let ls = (-1.0f32).exp().ln(); // sigma = e^-1 = 0.368
+        let off = bound_taper(&[0.0, 0.2, -0.5, 0.9, -0.99, 1.3], &[ls; 6], 2.0);
+        // Room of 1 and 0.8 hold 2 spreads: untouched.
+        assert_eq!(off[0], 0.0);
+        assert_eq!(off[1], 0.0);
+        // Room 0.5: a spread of 0.25, the bound 2 of them away.
+        let s = |o: f32| (f64::from(ls + o)).exp();
+        assert!((s(off[2]) - 0.25).abs() < 1e-6, "{}", s(off[2]));
+        assert!((s(off[3]) - 0.05).abs() < 1e-6, "{}", s(off[3]));
+        // At and beyond the bound: a tenth of the spread.
+        let floor = 0.1 * (-1.0f64).exp();
+        assert!((s(off[4]) - floor).abs() < 1e-6 && (s(off[5]) - floor).abs() < 1e-6);
+    }
+}

@@ -71,6 +71,65 @@ fn ppo_learns_the_toy_target_within_a_minute() {
 }
 
 #[test]
+fn the_update_reads_the_rollouts_own_log_densities_with_and_without_the_taper() {
+    // The ratio of every sample is 1 under the policy that drew it: the update's log densities
+    // (the taper's offsets included) equal the rollout's. Not a learning test: a mismatch can
+    // still learn the toy (its gradient keeps its sign), but its ratios start off 1 and clip.
+    use burn::prelude::Device;
+    use rand::SeedableRng;
+    use weave_rl::rollout::{run_episode, EpisodePlan, Exploration};
+    for margin in [0.0, 2.0] {
+        let device = Device::flex();
+        let layout = small_layout();
+        let mut cfg = toy_config(Scope::Global, 1, 3);
+        // A spread of 1 (log-std 0): the bound lies within two spreads of every mean, so the
+        // taper narrows every component.
+        cfg.nets.init_log_std = 0.0;
+        let agent = weave_rl::Agent::new(Scope::Global, layout, &cfg.nets, true, &device);
+        let mut env = Toy::new(layout, 12);
+        let plan = EpisodePlan {
+            episode: 0,
+            sim_seed: 5,
+            penetration: 0.6,
+            noise: rand_chacha::ChaCha8Rng::seed_from_u64(9),
+            mirror: false,
+            log_std_shift: 0.0,
+        };
+        let explore = Exploration { hold_steps: 1, bound_margin: margin };
+        let ep = run_episode(&mut env, &agent, plan, explore, 1, &mut |_| {}).unwrap();
+        let roll = &ep.roll;
+        assert_eq!(roll.log_std_offsets.len(), if margin > 0.0 { roll.obs.len() } else { 0 });
+        if margin > 0.0 {
+            assert!(roll.log_std_offsets.iter().flatten().all(|&o| o < 0.0));
+        }
+        let mb: Vec<usize> = (0..roll.obs.len()).collect();
+        let (logp, _) = weave_rl::ppo::log_densities(&agent, roll, &mb, 0.0, &device);
+        let ours = weave_rl::agent::to_vec(logp);
+        let theirs: Vec<f32> = roll.log_probs.iter().flatten().copied().collect();
+        assert_eq!(ours.len(), theirs.len());
+        for (a, b) in ours.iter().zip(&theirs) {
+            assert!((a - b).abs() < 1e-4, "margin {margin}: {a} against the rollout's {b}");
+        }
+    }
+}
+
+#[test]
+fn without_the_taper_at_the_bound_ppo_learns_the_toy_target_too() {
+    // The default narrows the noise near the bound (`ppo.noise_bound_margin`), and the toy's
+    // target (0.5) lies within two spreads of it: the test above runs the taper, this one the
+    // constant spread.
+    let out = tmp("learn-no-taper");
+    let mut cfg = toy_config(Scope::Global, 25, 7);
+    cfg.ppo.noise_bound_margin = 0.0;
+    let t = run(&cfg, &out, 64);
+    let ret: Vec<f64> = t.log.iter().map(|l| l.episode_return).collect();
+    let first = ret[..3].iter().sum::<f64>() / 3.0;
+    let last = ret[ret.len() - 3..].iter().sum::<f64>() / 3.0;
+    assert!(last > 0.5 * first, "the return must at least halve its gap: {first} -> {last} ({ret:?})");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
 fn the_same_seed_gives_the_same_policy_and_another_seed_another() {
     let (a, b, c) = (tmp("seed-a"), tmp("seed-b"), tmp("seed-c"));
     run(&toy_config(Scope::Global, 2, 3), &a, 16);
@@ -246,6 +305,9 @@ fn bad_training_settings_name_the_field() {
     let mut cfg = toy_config(Scope::Global, 0, 1);
     cfg.episodes = 0;
     assert!(cfg.validate().unwrap_err().to_string().starts_with("episodes:"));
+    let mut cfg = toy_config(Scope::Global, 1, 1);
+    cfg.ppo.noise_bound_margin = -1.0;
+    assert!(cfg.validate().unwrap_err().to_string().starts_with("ppo.noise_bound_margin:"));
     let text = "episodes = 3\nbogus = 1\n";
     let err = toml::from_str::<weave_rl::TrainConfig>(text).unwrap_err().to_string();
     assert!(err.contains("bogus"), "{err}");

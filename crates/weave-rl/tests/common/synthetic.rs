@@ -15,11 +15,20 @@
 //!
 //!   a*_{c,j} = clamp(b_j + k_j (d_c - 1/2) + m_j (d_{c+1} - d_{c-1}), -0.9, 0.9)
 //!
-//! and the reward couples neighbouring cells, so that it does not separate per cell:
+//! and the loss of an action couples neighbouring cells, so that it does not separate per cell:
 //!
-//!   r = -alpha [ mean_{c,j} (a_{c,j} - a*_{c,j})^2
-//!                + mean_{(c, c+1) on a lane, j} ((a_{c,j} - a_{c+1,j}) - (a*_{c,j} - a*_{c+1,j}))^2 ]
-//!       - beta mean_c d_c + sigma e,   e ~ N(0, 1), shared by all cells
+//!   L(a, t) = mean_{c,j} (a_{c,j} - a*_{c,j})^2
+//!             + mean_{(c, c+1) on a lane, j} ((a_{c,j} - a_{c+1,j}) - (a*_{c,j} - a*_{c+1,j}))^2
+//!
+//! An action reaches the reward over the next D steps, as a change of the MPC weights reaches the
+//! flow and the misses over the next tens of seconds (D = `delay`, 5 by default; 1: at once):
+//!
+//!   r_t = -alpha (1/D) sum_{k=0}^{D-1} L(a_{t-k}, t-k) - beta mean_c d_c + sigma e,   e ~ N(0, 1), shared by all cells
+//!
+//! The losses do not interact, so the optimum stays a*(s_t); the credit of an action spans D steps.
+//! Without the delay the env would favour a short credit horizon by construction (a new noise
+//! draw every step with GAE lambda 0 closes the most of its gap there, and the least with D = 5:
+//! docs/notes/2026-12-24-trainer-bound-and-delay.md).
 //!
 //! (e = sqrt(rho) e_seed + sqrt(1 - rho) e_own: a share rho = `common_noise` of it is drawn from
 //! the episode's seed, the rest from the instance's own stream)
@@ -73,11 +82,9 @@ pub struct Synthetic {
     /// for the count) instead of raw (false; `WEAVE_SYNTH_CENTRED` set: true): a diagnostic of the
     /// observation's scale.
     pub centred: bool,
-    /// Steps over which an action's loss reaches the reward (1: at once). With D > 1 the reward of
-    /// step t carries the mean loss of the actions of steps t - D + 1 ... t, each of its own
-    /// state, as a change of the MPC weights reaches the flow and the misses over the next tens of
-    /// seconds; the optimum stays a*(s_t) (the losses do not interact), and the credit of an
-    /// action spans D steps (`WEAVE_SYNTH_DELAY`).
+    /// Steps over which an action's loss reaches the reward (5; 1: at once; `WEAVE_SYNTH_DELAY`).
+    /// The reward of step t carries the mean loss of the actions of steps t - D + 1 ... t, each
+    /// of its own state.
     pub delay: usize,
     /// The losses of the last `delay` actions, newest first.
     pending: Vec<f64>,
