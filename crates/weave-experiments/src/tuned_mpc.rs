@@ -60,8 +60,9 @@ pub struct TunedMpc {
     pub search: TuneSpec,
 }
 
-/// The shipped set's two files, compiled in (None while no search has been shipped).
-const SHIPPED: Option<(&str, &str)> = None;
+/// The shipped set's two files, compiled in (`card.md` beside them says how they were made).
+const SHIPPED: Option<(&str, &str)> =
+    Some((include_str!("../models/mpc-tuned/weights.toml"), include_str!("../models/mpc-tuned/tune.toml")));
 
 impl TunedMpc {
     /// Read a set from the texts of its two files (`origin` names them in errors); every share's

@@ -91,3 +91,12 @@ fn a_missing_or_bad_set_names_the_file_and_field() {
     let err = build_controller(ControllerKind::MpcTuned, &source, short_run(0.6)).err().unwrap().to_string();
     assert!(err.contains("rate[0].log10_multipliers") && err.contains("weights.toml"), "{err}");
 }
+
+#[test]
+fn the_shipped_set_loads_with_a_winner_per_searched_share() {
+    let t = weave_experiments::tuned_mpc::TunedMpc::shipped().unwrap();
+    let shares: Vec<f64> = t.rates.iter().map(|r| r.penetration).collect();
+    assert_eq!(shares, t.search.penetrations);
+    assert_eq!(t.pick(0.2).penetration, 0.4);
+    assert_eq!(t.pick(1.0).penetration, 0.8);
+}
