@@ -16,8 +16,9 @@ pub const CARD: &str = "card.json";
 
 /// The card format this build writes: 2 since the nets name their conv activation (cards without
 /// a version are 1 and hold ReLU conv layers), 3 since they name their layer norms (cards of
-/// version 2 and before have none).
-pub const CARD_VERSION: u32 = 3;
+/// version 2 and before have none), 4 since they name the tiled head's context width (cards of
+/// version 3 and before: the last hidden width, `actor_hidden[2]`).
+pub const CARD_VERSION: u32 = 4;
 
 fn card_v1() -> u32 {
     1
@@ -98,6 +99,11 @@ impl PolicyCard {
             // Written before the hidden layers could be normalised: they were not.
             card.nets.layer_norm = false;
         }
+        if card.version < 4 {
+            // Written before the tiled head's context had a width of its own: it was the last
+            // hidden layer's.
+            card.nets.tiled_context = card.nets.actor_hidden[2];
+        }
         Ok(card)
     }
 }
@@ -120,4 +126,51 @@ pub struct ValidationRow {
     pub zero_score: f64,
     /// Wall time of the validation [s].
     pub wall_s: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn card(version: u32) -> PolicyCard {
+        PolicyCard {
+            version,
+            controller: "bilevel-g".into(),
+            scope: Scope::Global,
+            layout: ObsLayout { lanes: 3, cells_per_lane: 20, depth: 5, per_cell: 5 },
+            nets: NetConfig::default(),
+            training: TrainConfig::default(),
+            env: serde_json::json!({}),
+            scenario: "basel-peak".into(),
+            predictor: "evolve".into(),
+            command: String::new(),
+            episodes: 0,
+            final_return: 0.0,
+            mean_return_last5: 0.0,
+            wall_s: 0.0,
+            sha256: String::new(),
+            validation: None,
+        }
+    }
+
+    /// The card's JSON without the tiled head's context width, as cards before version 4 were.
+    fn without_context(card: &PolicyCard) -> Vec<u8> {
+        let mut v = serde_json::to_value(card).unwrap();
+        v["nets"].as_object_mut().unwrap().remove("tiled_context");
+        serde_json::to_vec(&v).unwrap()
+    }
+
+    #[test]
+    fn a_card_before_version_4_reads_the_context_as_the_last_hidden_width() {
+        let path = Path::new("card.json");
+        let old = PolicyCard::from_json(&without_context(&card(3)), path).unwrap();
+        assert_eq!(old.nets.tiled_context, 384);
+        // A current card keeps its own width, and a missing one takes the default.
+        let mut c = card(CARD_VERSION);
+        c.nets.tiled_context = 16;
+        let now = PolicyCard::from_json(&serde_json::to_vec(&c).unwrap(), path).unwrap();
+        assert_eq!(now.nets.tiled_context, 16);
+        let missing = PolicyCard::from_json(&without_context(&card(CARD_VERSION)), path).unwrap();
+        assert_eq!(missing.nets.tiled_context, NetConfig::default().tiled_context);
+    }
 }

@@ -192,6 +192,22 @@ pub struct PpoConfig {
     /// of the gap at margin 2 against 0.828 / 0.795 / 0.802 without (3: 0.829 on seed 1, the
     /// narrower noise learning the slopes more slowly).
     pub noise_bound_margin: f64,
+    /// Correlation rho of an autoregressive exploration noise from step to step (0: off, the
+    /// noise of `noise_hold_steps`). With rho > 0 the noise of each component follows
+    /// u_t = rho u_(t-1) + sqrt(1 - rho^2) eta_t (eta standard normal, u_0 = eta_0; the action
+    /// mean + sigma_t u_t), so that a perturbation lasts about 1 / (1 - rho) steps as a held one
+    /// does, and the update reads each action's density given the previous one's,
+    /// N(mu_t + rho (sigma_t / sigma_(t-1)) (a_(t-1) - mu_(t-1)), sigma_t^2 (1 - rho^2)): the
+    /// score of the draw that was made at step t (the innovation eta_t), where a held draw's
+    /// per-step densities credit one draw to every step it is held over and push the mean at
+    /// s_t towards the optima of the states that follow. Needs `noise_hold_steps = 1`. Off: on
+    /// the synthetic env (delay 5, 200 episodes, training seed 1) rho 0.9 closed 0.549 of the gap
+    /// (0.575 with GAE lambda 0.97) against the held noise's 0.872. The offsets are learnt, the
+    /// slopes not (own slopes 0.06 of 1.0): a slope's change moves the conditional mean by the
+    /// state's step-to-step change, whose jitter the narrow innovation (sigma sqrt(1 - rho^2))
+    /// reads as a large KL, so the trust region all but freezes the state dependence
+    /// (docs/notes/2026-12-24-trainer-noise-and-context.md).
+    pub noise_correlation: f64,
 }
 
 impl Default for PpoConfig {
@@ -221,6 +237,7 @@ impl Default for PpoConfig {
             action_baseline: false,
             final_std_factor: 1.0,
             noise_bound_margin: 2.0,
+            noise_correlation: 0.0,
         }
     }
 }
@@ -401,6 +418,18 @@ impl TrainConfig {
         if p.noise_hold_steps == 0 {
             return bad("ppo.noise_hold_steps", "must be at least 1".into());
         }
+        if !(p.noise_correlation.is_finite() && (0.0..1.0).contains(&p.noise_correlation)) {
+            return bad("ppo.noise_correlation", format!("{} must be in [0, 1)", p.noise_correlation));
+        }
+        if p.noise_correlation > 0.0 && p.noise_hold_steps != 1 {
+            return bad(
+                "ppo.noise_hold_steps",
+                format!(
+                    "{} must be 1 with ppo.noise_correlation > 0 (the autoregressive noise replaces the hold)",
+                    p.noise_hold_steps
+                ),
+            );
+        }
         if p.minibatch == 0 {
             return bad("ppo.minibatch", "must be at least 1".into());
         }
@@ -409,6 +438,7 @@ impl TrainConfig {
             || n.actor_hidden.contains(&0)
             || n.critic_hidden.contains(&0)
             || n.tiled_hidden.contains(&0)
+            || n.tiled_context == 0
         {
             return bad("nets", "channel and layer widths must be at least 1".into());
         }

@@ -53,6 +53,14 @@ pub struct NetConfig {
     pub actor_head: ActorHead,
     /// Hidden widths of the tiled head (64, 64).
     pub tiled_hidden: [usize; 2],
+    /// Width of the global hidden layers' last layer under the tiled head: the context that each
+    /// cell's head reads beside its own conv features (16 channels x 5 steps) and its position
+    /// (8; the dense head keeps `actor_hidden[2]`). A context of the paper's 384 outnumbers a
+    /// cell's own 80 features almost five to one, and the head then learns the cell's own state
+    /// slowly: on the synthetic env (200 episodes) 8 closed 0.900 / 0.882 / 0.897 of the gap on
+    /// training seeds 1-3 against 384's 0.872 / 0.852 / 0.871, the neighbour term appearing
+    /// (docs/notes/2026-12-24-trainer-noise-and-context.md).
+    pub tiled_context: usize,
     /// Normalise every hidden layer's pre-activations over the layer (LayerNorm) before its tanh
     /// (true). The first hidden layer reads 4,800 conv features: Adam moves each of its weights
     /// by about the learning rate per step, so the pre-activations grow by hundreds of steps'
@@ -72,12 +80,20 @@ impl Default for NetConfig {
             orthogonal_init: true,
             actor_head: ActorHead::Tiled,
             tiled_hidden: [64, 64],
+            tiled_context: 8,
             layer_norm: true,
         }
     }
 }
 
 impl NetConfig {
+    /// The widths of the actor's input and its three global hidden layers for `flat` inputs: the
+    /// last is the tiled head's context (`tiled_context`) when `tiled`, else `actor_hidden[2]`.
+    pub fn actor_widths(&self, flat: usize, tiled: bool) -> [usize; 4] {
+        let last = if tiled { self.tiled_context } else { self.actor_hidden[2] };
+        [flat, self.actor_hidden[0], self.actor_hidden[1], last]
+    }
+
     /// The nets of the policies trained before the trainer's remedies (ReLU conv layers, burn's
     /// default initialisation): what a policy card without a version holds.
     pub fn legacy() -> Self {

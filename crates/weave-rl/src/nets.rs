@@ -9,7 +9,7 @@
 //!
 //! | net | hidden widths | output |
 //! |---|---|---|
-//! | actor | 128, 512, 384 | O Gaussian means (300 = 5 x 60 cells for Bi-Level-G, 5 for Bi-Level-L's one cell) and a learned log standard deviation per output |
+//! | actor | 128, 512, 384 (8 before the tiled head: `nets.tiled_context`) | O Gaussian means (300 = 5 x 60 cells for Bi-Level-G, 5 for Bi-Level-L's one cell) and a learned log standard deviation per output |
 //! | critic | 64, 128, 64 | the state value |
 //!
 //! Initialisation (`nets.orthogonal_init`, the default): orthogonal weights with the gain of the
@@ -187,7 +187,7 @@ impl Actor {
     /// (burn's generator the others).
     pub fn new(cfg: &NetConfig, input: InputShape, outputs: usize, rng: &mut ChaCha8Rng, device: &Device) -> Self {
         let flat = cfg.conv_channels * input.rows * input.cols + input.extras;
-        let widths = [flat, cfg.actor_hidden[0], cfg.actor_hidden[1], cfg.actor_hidden[2]];
+        let widths = cfg.actor_widths(flat, false);
         Self {
             trunk: ConvTrunk::new(cfg, rng, device),
             hidden: mlp(&widths, cfg, rng, device),
@@ -208,8 +208,8 @@ impl Actor {
             return Self::new(cfg, input, tiling.lanes * tiling.cells_per_lane * tiling.per_cell, rng, device);
         }
         let flat = cfg.conv_channels * input.rows * input.cols + input.extras;
-        let widths = [flat, cfg.actor_hidden[0], cfg.actor_hidden[1], cfg.actor_hidden[2]];
-        let cell_in = cfg.conv_channels * input.cols + cfg.actor_hidden[2] + tiling.lanes + 1;
+        let widths = cfg.actor_widths(flat, true);
+        let cell_in = cfg.conv_channels * input.cols + cfg.tiled_context + tiling.lanes + 1;
         let cell_widths = [cell_in, cfg.tiled_hidden[0], cfg.tiled_hidden[1]];
         Self {
             trunk: ConvTrunk::new(cfg, rng, device),

@@ -86,6 +86,20 @@ pub fn perturb(mean: &[f32], log_std: &[f32], z: &[f64]) -> (Vec<f32>, Vec<f32>)
     (a, logp)
 }
 
+/// The action mean + exp(log_std) u of the autoregressive noise u (`ppo.noise_correlation`) and
+/// its per-dimension log densities given the previous action: the innovation `eta` drawn this
+/// step, of spread `s` = sqrt(1 - rho^2) (1 at an episode's first step, where u = eta), has
+/// density N(0, 1), so the action's is that of N(mean + ..., (exp(log_std) s)^2) at it.
+pub fn perturb_conditional(mean: &[f32], log_std: &[f32], u: &[f64], eta: &[f64], s: f64) -> (Vec<f32>, Vec<f32>) {
+    let mut a = Vec::with_capacity(mean.len());
+    let mut logp = Vec::with_capacity(mean.len());
+    for (((&m, &ls), &u), &e) in mean.iter().zip(log_std).zip(u).zip(eta) {
+        a.push((f64::from(m) + f64::from(ls).exp() * u) as f32);
+        logp.push((-0.5 * e * e - f64::from(ls) - s.ln() - 0.5 * LN_2PI) as f32);
+    }
+    (a, logp)
+}
+
 /// Log density of `action` under N(mean, exp(log_std)^2), summed over the dimensions.
 pub fn log_prob(mean: &[f32], log_std: &[f32], action: &[f32]) -> f64 {
     mean.iter()
@@ -101,33 +115,75 @@ pub fn log_prob(mean: &[f32], log_std: &[f32], action: &[f32]) -> f64 {
 /// The per-component log densities of the actions of samples `mb` of `rollout` under `agent`'s
 /// policy ([m, action components]), and its entropy per component: each sample's log-std is the
 /// net's plus `log_std_shift` (`ppo.final_std_factor`'s schedule) plus the taper's offsets the
-/// rollout drew with (`ppo.noise_bound_margin`). Under the policy that drew the rollout they are
-/// the rollout's own `log_probs`, so that every ratio starts at 1.
+/// rollout drew with (`ppo.noise_bound_margin`). With the autoregressive noise (`correlation`
+/// rho > 0, `ppo.noise_correlation`) a sample that follows a step of its episode has the density
+/// of its action given the previous one, N(mu_t + rho (sigma_t / sigma_(t-1)) (a_(t-1) -
+/// mu_(t-1)), sigma_t^2 (1 - rho^2)), with both means the current policy's (its gradient flows
+/// through both); an episode's first step has N(mu_t, sigma_t^2). Under the policy that drew the
+/// rollout they are the rollout's own `log_probs`, so that every ratio starts at 1. The entropy
+/// is the marginal one, mean (log sigma + (1 + ln 2 pi) / 2).
 pub fn log_densities(
     agent: &Agent,
     rollout: &Rollout,
     mb: &[usize],
     log_std_shift: f64,
+    correlation: f64,
     device: &Device,
 ) -> (Tensor<2>, Tensor<1>) {
     let m = mb.len();
     let a_len = rollout.actions.first().map_or(0, Vec::len);
-    let obs: Vec<&[f32]> = mb.iter().map(|&i| rollout.obs[i].as_slice()).collect();
-    let mean = agent.means(&agent.actor, &obs, device);
+    let rows =
+        |idx: &[usize], of: &[Vec<f32>]| -> Vec<f32> { idx.iter().flat_map(|&i| of[i].iter().copied()).collect() };
+    let act = t2(rows(mb, &rollout.actions), [m, a_len], device);
     let log_std = agent.log_std(&agent.actor).add_scalar(log_std_shift);
-    let actions: Vec<f32> = mb.iter().flat_map(|&i| rollout.actions[i].iter().copied()).collect();
-    let act = t2(actions, [m, a_len], device);
-    if rollout.log_std_offsets.is_empty() {
-        let z = (act - mean) / log_std.clone().exp().unsqueeze_dim::<2>(0);
-        let logp = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone().unsqueeze_dim::<2>(0)).sub_scalar(0.5 * LN_2PI);
-        (logp, log_std.mean().add_scalar(0.5 * (1.0 + LN_2PI)))
-    } else {
-        let off: Vec<f32> = mb.iter().flat_map(|&i| rollout.log_std_offsets[i].iter().copied()).collect();
-        let ls = log_std.unsqueeze_dim::<2>(0) + t2(off, [m, a_len], device);
+    let offsets = if rollout.log_std_offsets.is_empty() { None } else { Some(&rollout.log_std_offsets) };
+    let ls = match offsets {
+        None => log_std.clone().unsqueeze_dim::<2>(0).repeat_dim(0, m),
+        Some(off) => log_std.clone().unsqueeze_dim::<2>(0) + t2(rows(mb, off), [m, a_len], device),
+    };
+    let entropy = ls.clone().mean().add_scalar(0.5 * (1.0 + LN_2PI));
+    // The previous step of each sample's episode, if any (episodes lie one after the other).
+    let prev: Vec<Option<usize>> =
+        mb.iter().map(|&i| (correlation > 0.0 && i > 0 && !rollout.dones[i - 1]).then(|| i - 1)).collect();
+    if prev.iter().all(Option::is_none) {
+        let obs: Vec<&[f32]> = mb.iter().map(|&i| rollout.obs[i].as_slice()).collect();
+        let mean = agent.means(&agent.actor, &obs, device);
         let z = (act - mean) / ls.clone().exp();
-        let logp = (z.powi_scalar(2).mul_scalar(-0.5) - ls.clone()).sub_scalar(0.5 * LN_2PI);
-        (logp, ls.mean().add_scalar(0.5 * (1.0 + LN_2PI)))
+        let logp = (z.powi_scalar(2).mul_scalar(-0.5) - ls).sub_scalar(0.5 * LN_2PI);
+        return (logp, entropy);
     }
+    // One forward pass over the samples and their previous steps (a first step stands in for
+    // its own previous one, with a zero coefficient).
+    let before: Vec<usize> = mb.iter().zip(&prev).map(|(&i, p)| p.unwrap_or(i)).collect();
+    let obs: Vec<&[f32]> = mb.iter().chain(&before).map(|&i| rollout.obs[i].as_slice()).collect();
+    let both = agent.means(&agent.actor, &obs, device);
+    let mean = both.clone().narrow(0, 0, m);
+    let mean_prev = both.narrow(0, m, m);
+    let act_prev = t2(rows(&before, &rollout.actions), [m, a_len], device);
+    let s = (1.0 - correlation * correlation).sqrt();
+    let mut coef = Vec::with_capacity(m * a_len);
+    let mut log_s = Vec::with_capacity(m * a_len);
+    for (&i, p) in mb.iter().zip(&prev) {
+        for j in 0..a_len {
+            match p {
+                Some(p) => {
+                    let ratio = offsets.map_or(1.0, |off| f64::from(off[i][j] - off[*p][j]).exp());
+                    coef.push((correlation * ratio) as f32);
+                    log_s.push(s.ln() as f32);
+                }
+                None => {
+                    coef.push(0.0);
+                    log_s.push(0.0);
+                }
+            }
+        }
+    }
+    let log_s = t2(log_s, [m, a_len], device);
+    let cond = mean + t2(coef, [m, a_len], device) * (act_prev - mean_prev);
+    let spread = ls.clone() + log_s;
+    let z = (act - cond) / spread.clone().exp();
+    let logp = (z.powi_scalar(2).mul_scalar(-0.5) - spread).sub_scalar(0.5 * LN_2PI);
+    (logp, entropy)
 }
 
 /// Means of one update.
@@ -304,7 +360,7 @@ pub fn update(
             }
 
             // Actor.
-            let (logp, entropy) = log_densities(agent, rollout, mb, batch.log_std_shift, device);
+            let (logp, entropy) = log_densities(agent, rollout, mb, batch.log_std_shift, cfg.noise_correlation, device);
             let log_ratio: Tensor<2> =
                 (logp - t2(old, [m, a_len], device)).reshape([m, groups, per_group]).sum_dim(2).reshape([m, groups]);
             let ratio = log_ratio.clone().exp();

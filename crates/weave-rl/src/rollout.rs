@@ -18,7 +18,7 @@ use weave_control::upper::ACTION_BOUND;
 use crate::agent::{to_vec, Agent};
 use crate::environment::{Environment, Progress};
 use crate::error::RlError;
-use crate::ppo::{draw_noise, perturb, Rollout};
+use crate::ppo::{draw_noise, perturb, perturb_conditional, Rollout};
 
 /// What an episode is: its index, simulation seed and CAV share, and its noise generator.
 pub struct EpisodePlan {
@@ -32,12 +32,25 @@ pub struct EpisodePlan {
     pub log_std_shift: f64,
 }
 
-/// How a rollout explores: the hold of a noise draw and the taper near the bound
-/// (`ppo.noise_hold_steps`, `ppo.noise_bound_margin`).
+/// How a rollout explores: the hold of a noise draw, the taper near the bound and the
+/// autoregressive noise's correlation (`ppo.noise_hold_steps`, `ppo.noise_bound_margin`,
+/// `ppo.noise_correlation`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Exploration {
     pub hold_steps: usize,
     pub bound_margin: f64,
+    pub correlation: f64,
+}
+
+impl Exploration {
+    /// The exploration of `cfg`.
+    pub fn of(cfg: &crate::config::PpoConfig) -> Self {
+        Self {
+            hold_steps: cfg.noise_hold_steps,
+            bound_margin: cfg.noise_bound_margin,
+            correlation: cfg.noise_correlation,
+        }
+    }
 }
 
 /// The smallest spread the taper leaves, as a share of the policy's: a mean at or beyond the
@@ -99,26 +112,47 @@ pub fn run_episode(
         to_vec(agent.log_std(&agent.actor)).into_iter().map(|l| (f64::from(l) + plan.log_std_shift) as f32).collect();
     let (mut env_s, mut policy_s, mut ret) = (0.0, 0.0, 0.0);
     let predictor_before = env.predictor_seconds();
-    let mut z = Vec::new();
+    let rho = explore.correlation;
+    let mut z: Vec<f64> = Vec::new();
     loop {
         let t_policy = Instant::now();
         let mean = to_vec(agent.means(&agent.actor, &[&obs], &device));
-        // The exploration noise is drawn afresh every `noise_hold_steps` steps and held in
-        // between: a perturbation of the weights that lasts long enough for the traffic to
-        // answer it.
-        if roll.obs.len() % explore.hold_steps == 0 {
+        // The exploration noise: a perturbation of the weights that lasts long enough for the
+        // traffic to answer it. Either autoregressive (`noise_correlation` > 0: a new innovation
+        // every step, the density of the action given the previous one) or drawn afresh every
+        // `noise_hold_steps` steps and held in between.
+        let first = roll.obs.is_empty();
+        let mut innovation = None;
+        if rho > 0.0 {
+            let mut eta = draw_noise(mean.len(), &mut plan.noise);
+            if plan.mirror {
+                eta.iter_mut().for_each(|x| *x = -*x);
+            }
+            if first {
+                z = eta.clone();
+                innovation = Some((eta, 1.0));
+            } else {
+                let s = (1.0 - rho * rho).sqrt();
+                z.iter_mut().zip(&eta).for_each(|(u, e)| *u = rho * *u + s * e);
+                innovation = Some((eta, s));
+            }
+        } else if roll.obs.len() % explore.hold_steps == 0 {
             z = draw_noise(mean.len(), &mut plan.noise);
             if plan.mirror {
                 z.iter_mut().for_each(|x| *x = -*x);
             }
         }
-        let (action, logp) = if explore.bound_margin > 0.0 {
+        let ls: Vec<f32> = if explore.bound_margin > 0.0 {
             let off = bound_taper(&mean, &log_std, explore.bound_margin);
-            let ls: Vec<f32> = log_std.iter().zip(&off).map(|(l, o)| l + o).collect();
+            let ls = log_std.iter().zip(&off).map(|(l, o)| l + o).collect();
             roll.log_std_offsets.push(off);
-            perturb(&mean, &ls, &z)
+            ls
         } else {
-            perturb(&mean, &log_std, &z)
+            log_std.clone()
+        };
+        let (action, logp) = match &innovation {
+            Some((eta, s)) => perturb_conditional(&mean, &ls, &z, eta, *s),
+            None => perturb(&mean, &ls, &z),
         };
         policy_s += t_policy.elapsed().as_secs_f64();
         let t_env = Instant::now();

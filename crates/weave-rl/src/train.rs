@@ -177,7 +177,7 @@ pub fn train(
             .collect();
         let last_return = st.log.last().map(|l| l.episode_return);
         let mut report = |p: Progress| progress(Progress { last_return, ..p });
-        let explore = Exploration { hold_steps: cfg.ppo.noise_hold_steps, bound_margin: cfg.ppo.noise_bound_margin };
+        let explore = Exploration::of(&cfg.ppo);
         let mut episodes = collect(envs, &agent, plans, explore, cfg.episodes, &mut report)?;
 
         let t_update = Instant::now();

@@ -136,8 +136,8 @@ fn the_critic_follows_the_returns_of_the_synthetic_env() {
 /// The trainer issue's check: with the default settings, on training seeds 1-3 and within
 /// 200 episodes, the trained mean action closes at least 90 % of the gap between action 0 and
 /// the optimum, and the critic's explained variance over the last ten episodes is at least 0.5.
-/// Not met yet (docs/notes/2026-12-24-trainer-bound-and-delay.md has where it stands: 0.852-0.872
-/// of the gap in 200 episodes), so ignored until it is: `cargo test --release -p weave-rl --test synthetic closes -- --ignored`;
+/// Not met yet on every seed (docs/notes/2026-12-24-trainer-noise-and-context.md has where it
+/// stands: 0.900 / 0.882 / 0.897 of the gap in 200 episodes), so ignored until it is: `cargo test --release -p weave-rl --test synthetic closes -- --ignored`;
 /// `WEAVE_SYNTH_SETTINGS=legacy` runs it with the settings before the remedies.
 #[test]
 #[ignore]
@@ -172,7 +172,7 @@ fn the_default_trainer_closes_most_of_the_gap_to_the_optimum() {
 
 /// A comparison of settings on the synthetic env, printed (`cargo test --release -p weave-rl
 /// --test synthetic -- --ignored --nocapture`; WEAVE_SYNTH_EPISODES, WEAVE_SYNTH_STEPS and
-/// WEAVE_SYNTH_VARIANTS, a comma-separated list of default, legacy, joint, independent, terminal, absolute,
+/// WEAVE_SYNTH_VARIANTS, a list separated by commas (or by `;` where a value holds commas) of default, legacy, joint, independent, terminal, absolute,
 /// relu, raw, init, lowlr, highlr, loosekl, nokl, fast, local, legacy-local, dense; WEAVE_SYNTH_ALPHA and WEAVE_SYNTH_SIGMA set the
 /// reward's weight and noise, WEAVE_SYNTH_COMMON the share of the noise common to a seed, WEAVE_SYNTH_CLIP the bound the training reward
 /// clips actions to (evaluation keeps 1), WEAVE_SYNTH_SQUASH makes the reward take tanh of the
@@ -186,7 +186,10 @@ fn compare_settings_on_the_synthetic_env() {
     let episodes: usize = var("WEAVE_SYNTH_EPISODES", "40").parse().unwrap();
     let steps: usize = var("WEAVE_SYNTH_STEPS", "100").parse().unwrap();
     let seeds: Vec<u64> = var("WEAVE_SYNTH_SEEDS", "1,2,3").split(',').map(|s| s.parse().unwrap()).collect();
-    for variant in var("WEAVE_SYNTH_VARIANTS", "default,legacy").split(',') {
+    // Separated by `;` where a variant's values hold commas (`nets.actor_hidden=[128,512,8]`).
+    let variants = var("WEAVE_SYNTH_VARIANTS", "default,legacy");
+    let sep = if variants.contains(';') { ';' } else { ',' };
+    for variant in variants.split(sep) {
         for &seed in &seeds {
             let mut cfg = config(seed, episodes);
             match variant {

@@ -55,13 +55,13 @@ impl PolicyNet {
         };
         let ch = nets.conv_channels;
         let flat = ch * input.rows * input.cols + input.extras;
-        let widths = [flat, nets.actor_hidden[0], nets.actor_hidden[1], nets.actor_hidden[2]];
+        let widths = nets.actor_widths(flat, tiled);
         let outputs = match scope {
             Scope::Global => layout.action_len(),
             Scope::Local { .. } => layout.per_cell,
         };
         let (tiled, mean) = if tiled {
-            let cell_in = ch * input.cols + nets.actor_hidden[2] + layout.lanes + 1;
+            let cell_in = ch * input.cols + nets.tiled_context + layout.lanes + 1;
             let cw = [cell_in, nets.tiled_hidden[0], nets.tiled_hidden[1]];
             let head = TiledHead {
                 layers: mlp(pack, "cell_layers", &cw)?,

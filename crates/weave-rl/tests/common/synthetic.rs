@@ -82,6 +82,12 @@ pub struct Synthetic {
     /// for the count) instead of raw (false; `WEAVE_SYNTH_CENTRED` set: true): a diagnostic of the
     /// observation's scale.
     pub centred: bool,
+    /// Observe, in place of the two redundant features (both affine in d), the cell's difference
+    /// to its lane neighbours, 3 (d_(c+1) - d_(c-1)), and to its previous frame, 3 (d(t) - d(t-1))
+    /// (false; `WEAVE_SYNTH_DIFFS` set: true): a diagnostic of the input's conditioning, since
+    /// neighbouring cells and frames correlate at about 0.95 and the differences the optimum
+    /// reads are directions of small variance.
+    pub diffs: bool,
     /// Steps over which an action's loss reaches the reward (5; 1: at once; `WEAVE_SYNTH_DELAY`).
     /// The reward of step t carries the mean loss of the actions of steps t - D + 1 ... t, each
     /// of its own state.
@@ -112,10 +118,11 @@ impl Synthetic {
             clip: 1.0,
             // Read here so that every instance (training, validation, evaluation) agrees.
             centred: std::env::var_os("WEAVE_SYNTH_CENTRED").is_some(),
+            diffs: std::env::var_os("WEAVE_SYNTH_DIFFS").is_some(),
             squash: std::env::var_os("WEAVE_SYNTH_SQUASH").is_some(),
             delay: std::env::var("WEAVE_SYNTH_DELAY")
                 .ok()
-                .map_or(1, |v| v.parse().expect("WEAVE_SYNTH_DELAY: a step count")),
+                .map_or(5, |v| v.parse().expect("WEAVE_SYNTH_DELAY: a step count")),
             pending: Vec::new(),
             t: 0,
             rng: ChaCha8Rng::seed_from_u64(0),
@@ -152,7 +159,15 @@ impl Synthetic {
         let mut o = vec![0.0f32; 3 * n * DEPTH + 1];
         for (h, frame) in self.history.iter().enumerate() {
             for (c, &d) in frame.iter().enumerate() {
-                let features = if self.centred {
+                let features = if self.diffs {
+                    let (l, i) = (c / CELLS_PER_LANE, c % CELLS_PER_LANE);
+                    let at = |j: isize| {
+                        let j = if (0..CELLS_PER_LANE as isize).contains(&j) { j as usize } else { i };
+                        frame[l * CELLS_PER_LANE + j]
+                    };
+                    let older = self.history.get(h + 1).map_or(d, |f| f[c]);
+                    [d, 3.0 * (at(i as isize + 1) - at(i as isize - 1)), 3.0 * (d - older)]
+                } else if self.centred {
                     [(d - 0.5) / 0.3, (0.5 * d - 0.25) / 0.15, (0.5 - d) / 0.3]
                 } else {
                     [d, 0.1 + 0.5 * d, 1.0 - d]
@@ -212,6 +227,13 @@ impl Synthetic {
     }
 }
 
+/// A factor on the waves' speeds (1; `WEAVE_SYNTH_OMEGA`): 0 stills the waves, so that a held
+/// noise draw meets the same optimum over its hold (apart from the peak's slow level and the
+/// cells' own noise), a diagnostic of the hold's blur.
+fn omega_scale() -> f32 {
+    std::env::var("WEAVE_SYNTH_OMEGA").ok().map_or(1.0, |v| v.parse().expect("WEAVE_SYNTH_OMEGA: a number"))
+}
+
 impl Environment for Synthetic {
     fn layout(&self) -> ObsLayout {
         Self::layout()
@@ -234,7 +256,7 @@ impl Environment for Synthetic {
         self.pen = penetration as f32;
         for l in 0..LANES {
             self.phase[l] = self.rng.random_range(0.0..1.0);
-            self.omega[l] = self.rng.random_range(0.05..0.25);
+            self.omega[l] = self.rng.random_range(0.05..0.25) * omega_scale();
         }
         let first = self.state();
         self.history = vec![first; DEPTH];
