@@ -77,25 +77,21 @@ pub fn draw_noise(len: usize, rng: &mut impl Rng) -> Vec<f64> {
 /// The action mean + exp(log_std) z and its per-dimension log densities under
 /// N(mean, exp(log_std)^2).
 pub fn perturb(mean: &[f32], log_std: &[f32], z: &[f64]) -> (Vec<f32>, Vec<f32>) {
-    let mut a = Vec::with_capacity(mean.len());
-    let mut logp = Vec::with_capacity(mean.len());
-    for ((&m, &ls), &z) in mean.iter().zip(log_std).zip(z) {
-        a.push((f64::from(m) + f64::from(ls).exp() * z) as f32);
-        logp.push((-0.5 * z * z - f64::from(ls) - 0.5 * LN_2PI) as f32);
-    }
-    (a, logp)
+    perturb_conditional(mean, log_std, z, z, 1.0)
 }
 
 /// The action mean + exp(log_std) u of the autoregressive noise u (`ppo.noise_correlation`) and
 /// its per-dimension log densities given the previous action: the innovation `eta` drawn this
-/// step, of spread `s` = sqrt(1 - rho^2) (1 at an episode's first step, where u = eta), has
-/// density N(0, 1), so the action's is that of N(mean + ..., (exp(log_std) s)^2) at it.
+/// step, of spread `s` = sqrt(1 - rho^2) (1 at an episode's first step, where u = eta, and for a
+/// held draw, where [`perturb`] reads u as its own innovation), has density N(0, 1), so the
+/// action's is that of N(mean + ..., (exp(log_std) s)^2) at it.
 pub fn perturb_conditional(mean: &[f32], log_std: &[f32], u: &[f64], eta: &[f64], s: f64) -> (Vec<f32>, Vec<f32>) {
     let mut a = Vec::with_capacity(mean.len());
     let mut logp = Vec::with_capacity(mean.len());
+    let ln_s = s.ln();
     for (((&m, &ls), &u), &e) in mean.iter().zip(log_std).zip(u).zip(eta) {
         a.push((f64::from(m) + f64::from(ls).exp() * u) as f32);
-        logp.push((-0.5 * e * e - f64::from(ls) - s.ln() - 0.5 * LN_2PI) as f32);
+        logp.push((-0.5 * e * e - f64::from(ls) - ln_s - 0.5 * LN_2PI) as f32);
     }
     (a, logp)
 }
@@ -138,7 +134,8 @@ pub fn log_densities(
     let log_std = agent.log_std(&agent.actor).add_scalar(log_std_shift);
     let offsets = if rollout.log_std_offsets.is_empty() { None } else { Some(&rollout.log_std_offsets) };
     let ls = match offsets {
-        None => log_std.clone().unsqueeze_dim::<2>(0).repeat_dim(0, m),
+        // [1, O], broadcast over the samples.
+        None => log_std.clone().unsqueeze_dim::<2>(0),
         Some(off) => log_std.clone().unsqueeze_dim::<2>(0) + t2(rows(mb, off), [m, a_len], device),
     };
     let entropy = ls.clone().mean().add_scalar(0.5 * (1.0 + LN_2PI));

@@ -265,6 +265,15 @@ fn bad_training_settings_name_the_field() {
     let mut cfg = toy_config(Scope::Global, 1, 1);
     cfg.ppo.noise_bound_margin = -1.0;
     assert!(cfg.validate().unwrap_err().to_string().starts_with("ppo.noise_bound_margin:"));
+    let mut cfg = toy_config(Scope::Global, 1, 1);
+    cfg.ppo.noise_correlation = 1.0;
+    assert!(cfg.validate().unwrap_err().to_string().starts_with("ppo.noise_correlation:"));
+    cfg.ppo.noise_correlation = 0.9;
+    cfg.ppo.noise_hold_steps = 10;
+    assert!(cfg.validate().unwrap_err().to_string().starts_with("ppo.noise_hold_steps:"));
+    let mut cfg = toy_config(Scope::Global, 1, 1);
+    cfg.nets.tiled_context = 0;
+    assert!(cfg.validate().unwrap_err().to_string().starts_with("nets:"));
     let text = "episodes = 3\nbogus = 1\n";
     let err = toml::from_str::<weave_rl::TrainConfig>(text).unwrap_err().to_string();
     assert!(err.contains("bogus"), "{err}");
