@@ -4,42 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::RlError;
 pub use crate::net_config::{Activation, ActorHead, NetConfig};
-
-/// Which cells a policy sees.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase", tag = "scope")]
-pub enum Scope {
-    /// Bi-Level-G: one network sees the whole corridor and sets every cell.
-    Global,
-    /// Bi-Level-L: one network shared by all cells; for cell (lane l, index i) it sees cells
-    /// i - window ..= i + window of every lane (zeros beyond the zone ends) and sets that cell.
-    Local { window: usize },
-}
-
-impl Scope {
-    /// The controller name of the scope (`bilevel-g`, `bilevel-l`).
-    pub fn controller(&self) -> &'static str {
-        match self {
-            Scope::Global => "bilevel-g",
-            Scope::Local { .. } => "bilevel-l",
-        }
-    }
-
-    /// The scope of a controller with an upper level (Bi-Level-L with the default window; HLC-G
-    /// sees the whole corridor); None for one without.
-    pub fn of_controller(kind: weave_control::ControllerKind) -> Option<Self> {
-        use weave_control::ControllerKind as K;
-        match kind {
-            K::BiLevelG | K::HlcG => Some(Scope::Global),
-            K::BiLevelL => Some(Scope::Local { window: DEFAULT_WINDOW }),
-            K::Hdm | K::HlcL | K::Mpc | K::MpcTuned => None,
-        }
-    }
-}
-
-/// Cells on each side of the own cell that Bi-Level-L sees (2: five cells of about 27 m per
-/// lane, 134 m of road, close to the 100 m sensing range of HLC-L's local coordination).
-pub const DEFAULT_WINDOW: usize = 2;
+pub use crate::scope::{Scope, DEFAULT_WINDOW};
 
 /// The critic's loss on the (normalised) returns.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -102,7 +67,8 @@ pub enum TimeLimit {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PpoConfig {
-    /// Adam learning rate of the actor (3e-4, the paper's).
+    /// Adam learning rate of the actor (2e-3; the paper's 3e-4 in `legacy()`): with the
+    /// running average of `policy_average` a larger step's wander averages out.
     pub actor_lr: f64,
     /// Adam learning rate of the critic (1e-3; the paper's 3e-4 is too slow for the critic to
     /// follow the policy).
@@ -117,8 +83,12 @@ pub struct PpoConfig {
     pub clip: f64,
     /// Passes over a rollout per update (10).
     pub update_epochs: usize,
-    /// Samples per minibatch (64).
+    /// Samples per minibatch where `minibatches` is 0 (64).
     pub minibatch: usize,
+    /// Minibatches per epoch (4; 0: minibatches of `minibatch` samples): the update takes as
+    /// many steps whatever the episodes' length, so a learning rate moves the policy as far per
+    /// update on the 100-step synthetic env as on the road's 600-step peak.
+    pub minibatches: usize,
     /// Weight of the entropy bonus in the actor loss (0).
     pub entropy_coef: f64,
     /// Largest global gradient norm (all parameters of a net together) per step (0.5).
@@ -138,10 +108,11 @@ pub struct PpoConfig {
     /// The probability ratio of the surrogate: `per_cell` (default) or `joint` (the paper's).
     pub ratio: RatioKind,
     /// Stop the actor's epochs once an epoch's mean KL estimate of the whole action (the sum over
-    /// the ratio groups of (r - 1) - log r) exceeds this (0.3, about 1e-3 per component; 0:
+    /// the ratio groups of (r - 1) - log r) exceeds this (0.6, about 2e-3 per component; 0:
     /// never). On the synthetic env with independent episodes 0.02 learnt half as fast as 0.1
     /// and 0.3 fitted the noise; with mirrored pairs, whose advantages carry less of it, 0.3
-    /// learnt faster than 0.1.
+    /// learnt faster than 0.1, and with the learning rate of 2e-3 0.6 learnt faster than 0.3,
+    /// which ended almost every update after its first epoch.
     pub target_kl: f64,
     /// The KL target falls with the learning rates (`target_kl` times the factor of
     /// `lr_anneal_episodes`; false). The KL stop ends almost every update after one to five
@@ -151,7 +122,7 @@ pub struct PpoConfig {
     /// the step size is not what holds the trainer there
     /// (docs/notes/2026-12-24-trainer-bias.md), so it is off.
     pub kl_anneal: bool,
-    /// Episodes over which both learning rates fall linearly to a tenth, constant after (200;
+    /// Episodes over which both learning rates fall linearly to a tenth, constant after (400;
     /// 0: constant). A fixed horizon rather than the run's episode count, so that training on
     /// after a finished run repeats the uninterrupted schedule.
     pub lr_anneal_episodes: usize,
@@ -208,18 +179,24 @@ pub struct PpoConfig {
     /// reads as a large KL, so the trust region all but freezes the state dependence
     /// (docs/notes/2026-12-24-trainer-noise-and-context.md).
     pub noise_correlation: f64,
+    /// Weight per update of the shipped policy's running average (0: off, the live actor
+    /// ships): validation scores, and the folder ships, an exponential moving average of the
+    /// actor's parameters over the updates ([`crate::policy_average`]), while the rollouts draw
+    /// from the live actor.
+    pub policy_average: f64,
 }
 
 impl Default for PpoConfig {
     fn default() -> Self {
         Self {
-            actor_lr: 3e-4,
+            actor_lr: 2e-3,
             critic_lr: 1e-3,
             gamma: 0.99,
             gae_lambda: 0.9,
             clip: 0.2,
             update_epochs: 10,
             minibatch: 64,
+            minibatches: 4,
             entropy_coef: 0.0,
             max_grad_norm: 0.5,
             critic_loss: CriticLoss::Huber,
@@ -228,9 +205,9 @@ impl Default for PpoConfig {
             time_limit: TimeLimit::Bootstrap,
             critic_time_input: true,
             ratio: RatioKind::PerCell,
-            target_kl: 0.3,
+            target_kl: 0.6,
             kl_anneal: false,
-            lr_anneal_episodes: 200,
+            lr_anneal_episodes: 400,
             noise_hold_steps: 10,
             value_norm: true,
             pairing: Pairing::Mirrored,
@@ -238,6 +215,7 @@ impl Default for PpoConfig {
             final_std_factor: 1.0,
             noise_bound_margin: 2.0,
             noise_correlation: 0.0,
+            policy_average: 0.95,
         }
     }
 }
@@ -263,26 +241,11 @@ impl PpoConfig {
             final_std_factor: 1.0,
             noise_bound_margin: 0.0,
             gae_lambda: 0.95,
+            actor_lr: 3e-4,
             critic_lr: 3e-4,
+            minibatches: 0,
+            policy_average: 0.0,
             ..Self::default()
-        }
-    }
-
-    /// The shift of the log-std at episode `episode` (`final_std_factor`).
-    pub fn log_std_shift(&self, episode: usize) -> f64 {
-        if self.lr_anneal_episodes == 0 {
-            0.0
-        } else {
-            self.final_std_factor.ln() * (episode as f64 / self.lr_anneal_episodes as f64).min(1.0)
-        }
-    }
-
-    /// The learning-rate factor of episode `episode` (`lr_anneal_episodes`).
-    pub fn lr_factor(&self, episode: usize) -> f64 {
-        if self.lr_anneal_episodes == 0 {
-            1.0
-        } else {
-            1.0 - 0.9 * (episode as f64 / self.lr_anneal_episodes as f64).min(1.0)
         }
     }
 }
@@ -420,6 +383,9 @@ impl TrainConfig {
         }
         if !(p.noise_correlation.is_finite() && (0.0..1.0).contains(&p.noise_correlation)) {
             return bad("ppo.noise_correlation", format!("{} must be in [0, 1)", p.noise_correlation));
+        }
+        if !(p.policy_average.is_finite() && (0.0..1.0).contains(&p.policy_average)) {
+            return bad("ppo.policy_average", format!("{} must be in [0, 1)", p.policy_average));
         }
         if p.noise_correlation > 0.0 && p.noise_hold_steps != 1 {
             return bad(

@@ -9,6 +9,7 @@
 //! |---|---|
 //! | [`config`] | [`TrainConfig`], [`PpoConfig`], [`NetConfig`], [`Scope`] (Bi-Level-G / Bi-Level-L): every hyper-parameter with its default |
 //! | [`net_config`] | [`NetConfig`]: the actor's and critic's architecture |
+//! | [`scope`] | [`Scope`]: Bi-Level-G's whole corridor or Bi-Level-L's window per cell |
 //! | [`layout`] | [`ObsLayout`]: where the numbers of an observation are, the global grid and Bi-Level-L's local windows |
 //! | [`card`] | [`PolicyCard`], a policy folder's files, [`ValidationRow`] |
 //! | [`inference`] | [`inference::PolicyNet`]: the actor's forward pass on plain buffers, its weights read from the burnpack file |
@@ -25,6 +26,7 @@
 //! | [`gae`] | generalised advantage estimation |
 //! | [`grad_norm`] | global gradient-norm clipping |
 //! | [`init`] | orthogonal initial weights from a seeded generator |
+//! | [`policy_average`] | the running average of the actor's parameters that validation scores and the folder ships |
 //! | [`ppo`] | action sampling, the rollout, the clipped-surrogate update |
 //! | [`rollout`] | episodes of the current policy, on several environments at once |
 //! | [`train`] | the training loop with a checkpoint per update and exact resume |
@@ -42,6 +44,8 @@ pub mod inference;
 pub mod layout;
 pub mod net_config;
 pub mod policy;
+mod schedule;
+pub mod scope;
 
 #[cfg(feature = "training")]
 pub mod action_baseline;
@@ -57,6 +61,8 @@ pub mod grad_norm;
 pub mod init;
 #[cfg(feature = "training")]
 pub mod nets;
+#[cfg(feature = "training")]
+pub mod policy_average;
 #[cfg(feature = "training")]
 pub mod ppo;
 #[cfg(feature = "training")]

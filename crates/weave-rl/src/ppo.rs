@@ -312,10 +312,11 @@ pub fn update(
     // The KL stop ends the actor's epochs; the critic trains on for all of them (it has its own
     // targets, and a critic that stops with the actor after one epoch never fits).
     let mut actor_on = true;
+    let size = if cfg.minibatches > 0 { n.div_ceil(cfg.minibatches) } else { cfg.minibatch };
     for _ in 0..cfg.update_epochs {
         idx.shuffle(rng);
         let (mut epoch_kl, mut epoch_batches) = (0.0, 0usize);
-        for mb in idx.chunks(cfg.minibatch) {
+        for mb in idx.chunks(size.max(1)) {
             let m = mb.len();
             let obs: Vec<&[f32]> = mb.iter().map(|&i| rollout.obs[i].as_slice()).collect();
             let to_go: Vec<f32> = mb.iter().map(|&i| rollout.to_go[i]).collect();

@@ -47,10 +47,12 @@ use crate::environment::{Environment, Progress};
 use crate::error::RlError;
 pub use crate::gae::explained_variance;
 use crate::gae::gae;
+use crate::nets::Actor;
+use crate::policy_average;
 use crate::ppo::{update, values, Batch, Rollout, UpdateStats, ValueScale};
 use crate::rollout::{collect, EpisodePlan, Exploration};
 pub use crate::run_state::{EpisodeLog, RunInfo, RunningStat, TrainState, Trained};
-use crate::store::{actor_bytes, io, load_module, read, write_atomic};
+use crate::store::{actor_bytes, io, load_module, module_bytes, read, write_atomic};
 use crate::validation::{validate, write_csv};
 use crate::value_norm::ValueNorm;
 
@@ -152,6 +154,14 @@ pub fn train(
             *opt = loaded;
         }
     }
+    // The running average of the actor (`ppo.policy_average`): what validation scores and the
+    // folder ships, while the rollouts draw from the live actor.
+    let averaging = cfg.ppo.policy_average > 0.0;
+    let mut averaged: Option<Actor> = None;
+    if averaging && resumed && st.episodes_done > 0 {
+        let p = ck.join(AVERAGED);
+        averaged = Some(load_module(agent.actor.clone(), read(&p)?, &p)?);
+    }
     let horizon = envs[0].episode_steps().max(1) as f32;
     while st.episodes_done < cfg.episodes {
         let first = st.episodes_done;
@@ -247,6 +257,10 @@ pub fn train(
                 &device,
             )
         });
+        if averaging {
+            let updates = first / cfg.rollouts + 1;
+            averaged = Some(policy_average::average(averaged.take(), &agent.actor, cfg.ppo.policy_average, updates));
+        }
         let probe: Vec<&[f32]> =
             batch_roll.obs.iter().step_by((batch_roll.obs.len() / 32).max(1)).map(|o| o.as_slice()).collect();
         let active_units = learner.install(|| agent.active_share(&probe, &device));
@@ -284,23 +298,40 @@ pub fn train(
             });
         }
         st.episodes_done += episodes.len();
+        // The policy that is validated and shipped: the live actor, or its running average.
+        let shown = shown_agent(&agent, averaged.as_ref());
         // Validation when this update crossed a multiple of `validation.every` episodes.
         let every = cfg.validation.every;
         if every > 0 && st.episodes_done / every > first / every {
-            let row = validate(envs, &agent, &cfg.validation, &mut st.zero_scores, st.episodes_done, &mut progress)?;
+            let row = validate(envs, &shown, &cfg.validation, &mut st.zero_scores, st.episodes_done, &mut progress)?;
             st.validation.push(row);
             if best_index(&st.validation) == Some(st.validation.len() - 1) {
                 let p = ck.join(BEST);
-                write_atomic(&p, &actor_bytes(&agent.actor, &p)?)?;
+                write_atomic(&p, &actor_bytes(&shown.actor, &p)?)?;
             }
             write_csv(out, &st.validation)?;
         }
-        write_policy(out, cfg, &st, &agent, info)?;
+        write_policy(out, cfg, &st, &shown, info)?;
+        if let Some(avg) = &averaged {
+            let p = ck.join(AVERAGED);
+            write_atomic(&p, &module_bytes(avg, &p)?)?;
+        }
         checkpoint(&ck, &agent, (&opt_a, &opt_c), baseline.as_ref(), &st)?;
         on_episode(&st.log);
     }
-    let card = write_policy(out, cfg, &st, &agent, info)?;
+    let card = write_policy(out, cfg, &st, &shown_agent(&agent, averaged.as_ref()), info)?;
     Ok(Trained { card, log: st.log, validation: st.validation, resumed })
+}
+
+/// The running average of the actor in `checkpoint/` (`ppo.policy_average`).
+const AVERAGED: &str = "averaged_actor.bpk";
+
+/// `agent` with its actor replaced by `averaged` where there is one.
+fn shown_agent(agent: &Agent, averaged: Option<&Actor>) -> Agent {
+    match averaged {
+        Some(a) => Agent { actor: a.clone(), ..agent.clone() },
+        None => agent.clone(),
+    }
 }
 
 /// The advantages of a mirrored pair, step by step: both replaced by +-(A_1 - A_2) / 2 over the

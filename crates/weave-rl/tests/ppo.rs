@@ -195,6 +195,9 @@ fn the_action_baseline_resumes_and_learns_the_toys_advantages() {
     let cfg = |episodes| {
         let mut c = toy_config(Scope::Global, episodes, 5);
         c.ppo.action_baseline = true;
+        // The KL stop the baseline was built with: with 0.6 the policy moves further per update
+        // and h, fitted to the advantages before it, lags more (median 0.21 on this run).
+        c.ppo.target_kl = 0.3;
         c
     };
     let t_whole = run(&cfg(16), &whole, 32);
@@ -271,6 +274,9 @@ fn bad_training_settings_name_the_field() {
     cfg.ppo.noise_correlation = 0.9;
     cfg.ppo.noise_hold_steps = 10;
     assert!(cfg.validate().unwrap_err().to_string().starts_with("ppo.noise_hold_steps:"));
+    let mut cfg = toy_config(Scope::Global, 1, 1);
+    cfg.ppo.policy_average = 1.0;
+    assert!(cfg.validate().unwrap_err().to_string().starts_with("ppo.policy_average:"));
     let mut cfg = toy_config(Scope::Global, 1, 1);
     cfg.nets.tiled_context = 0;
     assert!(cfg.validate().unwrap_err().to_string().starts_with("nets:"));

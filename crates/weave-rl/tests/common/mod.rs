@@ -80,6 +80,7 @@ pub fn toy_config(scope: weave_rl::Scope, episodes: usize, seed: u64) -> weave_r
     cfg.ppo.actor_lr = 3e-3;
     cfg.ppo.critic_lr = 3e-3;
     cfg.ppo.minibatch = 32;
+    cfg.ppo.minibatches = 0;
     // Each step's reward depends on its own action only (a contextual bandit): no discounting.
     cfg.ppo.gamma = 0.0;
     cfg.validation.every = 0;
