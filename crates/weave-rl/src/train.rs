@@ -22,9 +22,11 @@
 //! folder's files [`crate::checkpoint`]'s.
 //!
 //! Output folder: `policy.bpk` + `card.json` (the best validated actor, or the last one before
-//! any validation), `train_log.csv` (one row per episode), `validation.csv` (one row per
-//! validation) and `checkpoint/` (`actor.bpk`, `critic.bpk`, the two Adam states, the
-//! baseline's net and Adam state when it is on, the best validated actor and `state.json`).
+//! any validation; with `ppo.policy_average` the actor's running average in both places),
+//! `train_log.csv` (one row per episode), `validation.csv` (one row per validation) and
+//! `checkpoint/` (`actor.bpk`, `critic.bpk`, the two Adam states, the baseline's net and Adam
+//! state when it is on, the running average `averaged_actor.bpk` when it is on, the best
+//! validated actor and `state.json`).
 //! Starting again with the same folder and settings resumes after the last finished update: every random choice of episode e (its simulation seed, its
 //! penetration rate, the action noise) and of the update after it (the minibatch order) is drawn
 //! from generators seeded by (seed, e), and updates cover aligned groups of episodes, so a

@@ -222,10 +222,24 @@ fn heat(spec: &LeverageSpec, rows: &[LeverRow]) -> HeatMap {
 }
 
 fn markdown(spec: &LeverageSpec, rows: &[LeverRow], have: usize, total: usize, stale: usize, figure: bool) -> String {
-    let mut s = String::from("# Leverage study: constant MPC weights against the conventional ones\n\n");
+    // The paper's action holds the five weights; the extended one adds three traffic levers,
+    // which act by their action value (the lever's name gives the factor it makes).
+    let extended = spec.env.upper.action == weave_control::upper::ActionKind::Extended;
+    let (title, levers) = if extended {
+        (
+            "constant actions of the extended action against action 0",
+            "each of the components named in `leverage.toml` alone at the action values",
+        )
+    } else {
+        (
+            "constant MPC weights against the conventional ones",
+            "each weight alone at 10^d times its conventional value for d in",
+        )
+    };
+    let mut s = format!("# Leverage study: {title}\n\n");
     let _ = writeln!(
         s,
-        "Scenario `{}`; CAV shares {}; seeds {}; each weight alone at 10^d times its conventional value for d in {}; \
+        "Scenario `{}`; CAV shares {}; seeds {}; {levers} {}; \
          {} noise patterns of +-{} per cell and component. Every lever is paired with action 0 on the same seeds; \
          intervals are 95 % (Student). A lever clears the noise floor (**yes**) where, on at least three seeds, \
          the interval of its correct-exit-flow difference excludes 0 and its mean lies outside the noise \
