@@ -160,7 +160,7 @@ pub fn train(
     // folder ships, while the rollouts draw from the live actor.
     let averaging = cfg.ppo.policy_average > 0.0;
     let mut averaged: Option<Actor> = None;
-    if averaging && resumed && st.episodes_done > 0 {
+    if averaging && st.episodes_done > 0 {
         let p = ck.join(AVERAGED);
         averaged = Some(load_module(agent.actor.clone(), read(&p)?, &p)?);
     }
